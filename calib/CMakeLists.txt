@@ -1,0 +1,1 @@
+# calib: calibration targets and rig files.

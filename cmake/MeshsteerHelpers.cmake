@@ -1,0 +1,72 @@
+# One helper per kind of target, so every library, program and test is built the same way.
+#
+#   meshsteer_add_library(NAME SRCS a.cc ... [DEPS target ...] [PRIVATE_DEPS target ...])
+#   meshsteer_add_executable(NAME SRCS a.cc ... [DEPS target ...])
+#   meshsteer_add_test(NAME SRCS a_test.cc ... [DEPS target ...] [LABELS label ...])
+#   meshsteer_add_fuzzer(NAME SRCS a_fuzz.cc ... [DEPS target ...])
+#
+# Libraries are static, include paths are rooted at the repository (#include "core/camera.h").
+
+set(MESHSTEER_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+
+function(_meshsteer_common target)
+  target_compile_options(${target} PRIVATE ${MESHSTEER_WARNINGS})
+  if(MESHSTEER_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=${MESHSTEER_SANITIZE}
+                                             -fno-omit-frame-pointer -fno-sanitize-recover=all)
+    target_link_options(${target} PRIVATE -fsanitize=${MESHSTEER_SANITIZE})
+  endif()
+  if(MESHSTEER_BUILD_FUZZERS)
+    # Coverage instrumentation for everything the fuzz targets link.
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
+  endif()
+endfunction()
+
+function(meshsteer_add_library name)
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SRCS})
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  _meshsteer_common(${name})
+endfunction()
+
+function(meshsteer_add_executable name)
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SRCS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  _meshsteer_common(${name})
+endfunction()
+
+function(meshsteer_add_test name)
+  if(NOT MESHSTEER_BUILD_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SRCS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} meshsteer_testing)
+  _meshsteer_common(${name})
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT 600)
+endfunction()
+
+function(meshsteer_add_fuzzer name)
+  if(NOT MESHSTEER_BUILD_FUZZERS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SRCS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+  _meshsteer_common(${name})
+endfunction()
+
+function(meshsteer_add_benchmark name)
+  if(NOT MESHSTEER_BUILD_BENCHMARKS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SRCS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark)
+  _meshsteer_common(${name})
+endfunction()

@@ -1,0 +1,3 @@
+#include <gtest/gtest.h>
+
+#include "core/formats/bvh.h"

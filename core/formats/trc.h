@@ -1,0 +1,6 @@
+#ifndef MESHSTEER_CORE_FORMATS_TRC_H_
+#define MESHSTEER_CORE_FORMATS_TRC_H_
+
+#include "core/marker_trajectories.h"
+
+#endif  // MESHSTEER_CORE_FORMATS_TRC_H_

@@ -1,0 +1,1 @@
+# transfer: mesh sequences and their file formats (more stages follow).

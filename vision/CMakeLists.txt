@@ -1,0 +1,1 @@
+# vision: capture, detection, reconstruction (issue 6).
