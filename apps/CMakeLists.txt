@@ -10,5 +10,7 @@ meshsteer_add_library(meshsteer_commands
 meshsteer_add_executable(meshsteer SRCS main.cc DEPS meshsteer_commands CLI11::CLI11)
 
 meshsteer_add_test(apps_commands_test SRCS commands_test.cc DEPS meshsteer_commands)
-target_compile_definitions(apps_commands_test PRIVATE MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")
-add_dependencies(apps_commands_test meshsteer)
+if(TARGET apps_commands_test)
+  target_compile_definitions(apps_commands_test PRIVATE MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")
+  add_dependencies(apps_commands_test meshsteer)
+endif()
