@@ -6,6 +6,7 @@
 //   .csv            meshsteer CSV: header "time,NAME.x,NAME.y,NAME.z,..." (time optional)
 //   .txt / vhdc     headerless VHDC horse CSV (7 markers x xyz = 21 columns), read only
 //   .bvh            BVH skeleton: joint world positions as markers, read only
+//   .amc            ASF/AMC skeleton motion (the .asf beside it, or asf_path), read only
 #ifndef MESHSTEER_CORE_FORMATS_MARKER_IO_H_
 #define MESHSTEER_CORE_FORMATS_MARKER_IO_H_
 
