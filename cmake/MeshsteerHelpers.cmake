@@ -11,6 +11,9 @@ set(MESHSTEER_WARNINGS -Wall -Wextra -Wpedantic -Wno-unused-parameter)
 
 function(_meshsteer_common target)
   target_compile_options(${target} PRIVATE ${MESHSTEER_WARNINGS})
+  if(MESHSTEER_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
   if(MESHSTEER_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=${MESHSTEER_SANITIZE}
                                              -fno-omit-frame-pointer -fno-sanitize-recover=all)
