@@ -1,7 +1,21 @@
-# calib: calibration targets, intrinsics and extrinsics, rig file formats (OpenCV).
+# calib: calibration targets, board detection, intrinsics and extrinsics, rig file formats.
+# OpenCV (calib3d, aruco), libapriltag and Ceres stay private.
+
 meshsteer_add_library(meshsteer_calib
-  SRCS rig_io.cc
+  SRCS
+    anipose_io.cc
+    board.cc
+    board_detect.cc
+    board_print.cc
+    calibrate.cc
+    calibrate_videos.cc
+    calibration_report.cc
+    rig_io.cc
   DEPS meshsteer_core
-  PRIVATE_DEPS opencv_core)
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio opencv_calib3d
+               opencv_aruco apriltag::apriltag Ceres::ceres)
 
 meshsteer_add_test(calib_rig_io_test SRCS rig_io_test.cc DEPS meshsteer_calib)
+meshsteer_add_test(calib_board_test SRCS board_test.cc DEPS meshsteer_calib)
+meshsteer_add_test(calib_calibrate_test SRCS calibrate_test.cc
+                   DEPS meshsteer_calib opencv_core opencv_calib3d)
