@@ -1,0 +1,139 @@
+// AprilTag detection through libapriltag, with sub-pixel corner refinement of our own.
+//
+// Corner convention (the same as libapriltag's p[0..3], and as the renderer's ground truth):
+// corners[k] is the tag's corner at tag coordinates (-1, 1), (1, 1), (1, -1), (-1, -1) for
+// k = 0..3, i.e. bottom-left, bottom-right, top-right, top-left of the tag as printed (tag
+// image row 0 at the top); counter-clockwise in the image when the tag is seen from the front.
+// Pixels are in OpenCV's convention: the centre of pixel (0, 0) is at (0, 0). libapriltag puts
+// pixel centres at (0.5, 0.5); its corners are shifted by -0.5 px here.
+//
+// Refinement (Options::refinement):
+//  kEdges        (default) edge_refine.h: each side's step edge located along many normals with
+//                 sub-pixel accuracy, a robust line per side, corners = line intersections;
+//                 with a camera (Detect's argument) the lines are fitted undistorted.
+//  kCornerSubPix  OpenCV's cv::cornerSubPix on each corner (a baseline).
+//  kNone          libapriltag's corners as they are (refine_edges applies).
+// A tag whose refinement fails keeps libapriltag's corners and has refined == false.
+//
+// Tracking mode (Track): libapriltag runs at full resolution (no decimation) only inside a
+// window around each predicted tag, which is faster than a full frame and finds small, distant
+// tags that a decimated full frame misses.
+//
+// Not thread-safe: one detector per thread (libapriltag's detector holds scratch state).
+#ifndef MESHSTEER_VISION_DETECT_APRILTAG_DETECTOR_H_
+#define MESHSTEER_VISION_DETECT_APRILTAG_DETECTOR_H_
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/observations.h"
+#include "vision/detect/edge_refine.h"
+#include "vision/detect/image_view.h"
+
+namespace meshsteer::detect {
+
+enum class TagFamily {
+  kTag36h11,
+  kTag36h10,
+  kTag25h9,
+  kTag16h5,
+  kTagCircle21h7,
+  kTagCircle49h12,
+  kTagStandard41h12,
+  kTagStandard52h13,
+  kTagCustom48h12,
+};
+// libapriltag's names ("tag36h11", "tagStandard41h12", ...). Parse throws InputError naming
+// the accepted names.
+std::string TagFamilyName(TagFamily family);
+TagFamily ParseTagFamily(const std::string& name);
+
+enum class CornerRefinement { kNone, kEdges, kCornerSubPix };
+
+struct AprilTagDetectorOptions {
+  TagFamily family = TagFamily::kTag36h11;
+  // libapriltag's settings (apriltag_detector_t), with its defaults.
+  double quad_decimate = 2.0;      // >= 1; quads found on an image decimated by this factor
+  double quad_sigma = 0.0;         // >= 0; Gaussian blur (px) before quad finding
+  bool refine_edges = true;        // libapriltag's own edge snapping (before ours)
+  double decode_sharpening = 0.25; // >= 0
+  int nthreads = 1;                // 1..64
+  int max_hamming = 1;             // bits corrected and accepted, 0..3 (libapriltag allows <= 3)
+  double min_decision_margin = 0.0;  // detections below this are dropped
+  // Our refinement.
+  CornerRefinement refinement = CornerRefinement::kEdges;
+  EdgeRefineOptions edges;
+  int cornersubpix_half_window_px = 2;  // kCornerSubPix: window (2 h + 1)^2, 1..10
+  // Tracking mode: the search window around a predicted tag is its predicted bounding box
+  // grown by track_margin_fraction of the tag's size plus track_margin_px on each side.
+  double track_margin_fraction = 0.5;
+  double track_margin_px = 8.0;
+
+  std::string Check() const;  // empty if valid, else what is wrong (names the field)
+};
+
+struct TagDetection {
+  int id = -1;
+  int hamming = 0;                    // bits corrected
+  double decision_margin = 0.0;       // libapriltag's quality, higher is better
+  std::array<Eigen::Vector2d, 4> corners_px;  // see the corner convention above
+  Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();  // libapriltag's centre (homography
+                                      // image of the tag centre), re-computed from the corners
+  bool refined = false;               // our refinement succeeded
+  std::array<double, 4> edge_rms_px{};  // kEdges: RMS residual of each side's line fit
+};
+
+struct TagDetectionResult {
+  std::vector<TagDetection> tags;
+  int num_refine_failed = 0;  // tags that kept libapriltag's corners
+  int num_regions = 0;        // Track: windows searched
+  double detect_ms = 0.0;     // libapriltag
+  double refine_ms = 0.0;     // our refinement
+};
+
+// A predicted tag for tracking mode: its id (or -1 for any) and predicted corners (any order).
+struct TagPrediction {
+  int id = -1;
+  std::array<Eigen::Vector2d, 4> corners_px;
+};
+
+class AprilTagDetector {
+ public:
+  // InputError if options.Check() fails.
+  static std::unique_ptr<AprilTagDetector> Create(const AprilTagDetectorOptions& options);
+  ~AprilTagDetector();
+  AprilTagDetector(const AprilTagDetector&) = delete;
+  AprilTagDetector& operator=(const AprilTagDetector&) = delete;
+
+  const AprilTagDetectorOptions& options() const;
+
+  // All tags in a frame (grey, BGR or BGRA). camera: optional intrinsics of the image, used by
+  // kEdges to fit the sides in undistorted coordinates. InputError for an empty or unusable
+  // image. Tags are sorted by id, then by centre (x, y).
+  TagDetectionResult Detect(const ImageView& image, const Camera* camera = nullptr);
+
+  // Tracking mode: searches only windows around the predicted tags, at full resolution
+  // (overlapping windows are merged). A tag found in several windows is reported once.
+  // Tags with predicted id >= 0 are only accepted with that id.
+  TagDetectionResult Track(const ImageView& image, const std::vector<TagPrediction>& predictions,
+                           const Camera* camera = nullptr);
+
+  struct Impl;
+
+ private:
+  explicit AprilTagDetector(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// One Observation2D per tag: marker = tag id, pixel = centre, quality = decision margin.
+FrameObservations ToFrameObservations(const TagDetectionResult& result, CameraId camera,
+                                      std::int64_t frame_index, double timestamp_s);
+
+}  // namespace meshsteer::detect
+
+#endif  // MESHSTEER_VISION_DETECT_APRILTAG_DETECTOR_H_

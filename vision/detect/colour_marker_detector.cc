@@ -1,0 +1,284 @@
+#include "vision/detect/colour_marker_detector.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+
+namespace meshsteer::detect {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Unit chroma direction (BGR, zero mean) of a fully saturated hue.
+Eigen::Vector3d ChromaDirection(double hue_deg) {
+  const double h = std::fmod(std::fmod(hue_deg, 360.0) + 360.0, 360.0) / 60.0;
+  const double x = 1.0 - std::abs(std::fmod(h, 2.0) - 1.0);
+  Eigen::Vector3d rgb;
+  if (h < 1) rgb << 1, x, 0;
+  else if (h < 2) rgb << x, 1, 0;
+  else if (h < 3) rgb << 0, 1, x;
+  else if (h < 4) rgb << 0, x, 1;
+  else if (h < 5) rgb << x, 0, 1;
+  else rgb << 1, 0, x;
+  Eigen::Vector3d bgr(rgb[2], rgb[1], rgb[0]);
+  bgr -= Eigen::Vector3d::Constant(bgr.mean());
+  return bgr.normalized();
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
+  return v[mid];
+}
+
+}  // namespace
+
+double SphereSilhouetteOffset(double theta_rad, double alpha_rad) {
+  const double s2 = std::sin(alpha_rad) * std::sin(alpha_rad);
+  const double c = std::cos(theta_rad);
+  return std::sin(theta_rad) * s2 / (c * (c * c - s2));
+}
+
+std::string ColourRange::Check() const {
+  if (!std::isfinite(hue_deg) || hue_deg < 0 || hue_deg >= 360) return "hue_deg must be in [0, 360)";
+  if (!std::isfinite(hue_tolerance_deg) || hue_tolerance_deg <= 0 || hue_tolerance_deg > 180) {
+    return "hue_tolerance_deg must be in (0, 180]";
+  }
+  if (!std::isfinite(min_saturation) || min_saturation < 0 || min_saturation > 1) {
+    return "min_saturation must be in [0, 1]";
+  }
+  if (!std::isfinite(min_value) || min_value < 0 || min_value > 1) return "min_value must be in [0, 1]";
+  return "";
+}
+
+std::string ColourMarkerDetectorOptions::Check() const {
+  if (colours.empty()) return "colours: at least one colour range is needed";
+  for (std::size_t i = 0; i < colours.size(); ++i) {
+    const std::string e = colours[i].Check();
+    if (!e.empty()) return "colours[" + std::to_string(i) + "] ('" + colours[i].name + "'): " + e;
+  }
+  if (!std::isfinite(min_area_px) || min_area_px < 1) return "min_area_px must be >= 1";
+  if (!std::isfinite(max_area_px) || max_area_px < min_area_px) return "max_area_px must be >= min_area_px";
+  if (!std::isfinite(min_roundness) || min_roundness < 0 || min_roundness > 1) {
+    return "min_roundness must be in [0, 1]";
+  }
+  if (!std::isfinite(min_fill) || min_fill < 0 || min_fill > 1) return "min_fill must be in [0, 1]";
+  return "";
+}
+
+struct ColourMarkerDetector::Impl {
+  ColourMarkerDetectorOptions options;
+  cv::Mat bgr, hsv, mask, labels, stats, centroids;
+
+  void DetectColour(const ColourRange& range, const Camera* camera, ColourMarkerResult* result) {
+    // Threshold.
+    mask.create(hsv.rows, hsv.cols, CV_8UC1);
+    const int smin = static_cast<int>(std::ceil(range.min_saturation * 255.0));
+    const int vmin = static_cast<int>(std::ceil(range.min_value * 255.0));
+    for (int y = 0; y < hsv.rows; ++y) {
+      const std::uint8_t* p = hsv.ptr<std::uint8_t>(y);
+      std::uint8_t* m = mask.ptr<std::uint8_t>(y);
+      for (int x = 0; x < hsv.cols; ++x, p += 3) {
+        double dh = std::abs(2.0 * p[0] - range.hue_deg);
+        dh = std::min(dh, 360.0 - dh);
+        m[x] = (dh <= range.hue_tolerance_deg && p[1] >= smin && p[2] >= vmin) ? 255 : 0;
+      }
+    }
+    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+    const Eigen::Vector3d dir = ChromaDirection(range.hue_deg);
+    const int pad = 6;
+    for (int k = 1; k < n; ++k) {
+      const int area = stats.at<int>(k, cv::CC_STAT_AREA);
+      if (area < options.min_area_px || area > options.max_area_px) {
+        ++result->num_rejected_size;
+        continue;
+      }
+      const int x0 = std::max(0, stats.at<int>(k, cv::CC_STAT_LEFT) - pad);
+      const int y0 = std::max(0, stats.at<int>(k, cv::CC_STAT_TOP) - pad);
+      const int x1 = std::min(bgr.cols, stats.at<int>(k, cv::CC_STAT_LEFT) + stats.at<int>(k, cv::CC_STAT_WIDTH) + pad);
+      const int y1 = std::min(bgr.rows, stats.at<int>(k, cv::CC_STAT_TOP) + stats.at<int>(k, cv::CC_STAT_HEIGHT) + pad);
+      const cv::Rect roi(x0, y0, x1 - x0, y1 - y0);
+      const cv::Mat comp = (labels(roi) == k);  // 255 inside
+      cv::Mat weights(roi.size(), CV_64F, cv::Scalar(0));
+      if (options.coverage_weighted) {
+        cv::Mat score(roi.size(), CV_64F);
+        for (int y = 0; y < roi.height; ++y) {
+          const std::uint8_t* p = bgr.ptr<std::uint8_t>(y0 + y) + 3 * x0;
+          for (int x = 0; x < roi.width; ++x, p += 3) {
+            const double mean = (p[0] + p[1] + p[2]) / 3.0;
+            score.at<double>(y, x) = (p[0] - mean) * dir[0] + (p[1] - mean) * dir[1] + (p[2] - mean) * dir[2];
+          }
+        }
+        cv::Mat inner, band_outer, ring_inner, ring_outer;
+        const cv::Mat k5 = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5));
+        cv::erode(comp, inner, k5, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+        cv::dilate(comp, band_outer, k5);
+        cv::dilate(comp, ring_inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)));
+        cv::dilate(comp, ring_outer, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(9, 9)));
+        std::vector<double> ring;
+        double inner_sum = 0, max_score = 0;
+        int inner_count = 0;
+        for (int y = 0; y < roi.height; ++y) {
+          for (int x = 0; x < roi.width; ++x) {
+            const double s = score.at<double>(y, x);
+            if (ring_outer.at<std::uint8_t>(y, x) && !ring_inner.at<std::uint8_t>(y, x) &&
+                labels.at<int>(y0 + y, x0 + x) != k) {
+              ring.push_back(s);
+            }
+            if (inner.at<std::uint8_t>(y, x)) {
+              inner_sum += s;
+              ++inner_count;
+            }
+            if (comp.at<std::uint8_t>(y, x)) max_score = std::max(max_score, s);
+          }
+        }
+        const double s_bg = Median(ring);
+        const double s_inner_all = inner_count ? inner_sum / inner_count : max_score;
+        // Local interior reference: mean interior score within a 7 x 7 window.
+        cv::Mat inner_f, inner_score, sum_score, sum_count;
+        inner.convertTo(inner_f, CV_64F, 1.0 / 255.0);
+        cv::multiply(score, inner_f, inner_score);
+        cv::boxFilter(inner_score, sum_score, CV_64F, cv::Size(7, 7), cv::Point(-1, -1), false,
+                      cv::BORDER_CONSTANT);
+        cv::boxFilter(inner_f, sum_count, CV_64F, cv::Size(7, 7), cv::Point(-1, -1), false,
+                      cv::BORDER_CONSTANT);
+        for (int y = 0; y < roi.height; ++y) {
+          for (int x = 0; x < roi.width; ++x) {
+            if (inner.at<std::uint8_t>(y, x)) {
+              weights.at<double>(y, x) = 1.0;
+            } else if (band_outer.at<std::uint8_t>(y, x)) {
+              const int other = labels.at<int>(y0 + y, x0 + x);
+              if (other != 0 && other != k) continue;  // another blob of this colour
+              const double c = sum_count.at<double>(y, x);
+              const double s_in = c > 0.5 ? sum_score.at<double>(y, x) / c : s_inner_all;
+              const double denom = s_in - s_bg;
+              if (denom <= 1e-6) continue;
+              weights.at<double>(y, x) = std::clamp((score.at<double>(y, x) - s_bg) / denom, 0.0, 1.0);
+            }
+          }
+        }
+      } else {
+        comp.convertTo(weights, CV_64F, 1.0 / 255.0);
+      }
+      // Moments.
+      double sw = 0, sx = 0, sy = 0;
+      for (int y = 0; y < roi.height; ++y) {
+        for (int x = 0; x < roi.width; ++x) {
+          const double w = weights.at<double>(y, x);
+          sw += w;
+          sx += w * (x0 + x);
+          sy += w * (y0 + y);
+        }
+      }
+      if (sw <= 0) continue;
+      const Eigen::Vector2d c(sx / sw, sy / sw);
+      Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+      for (int y = 0; y < roi.height; ++y) {
+        for (int x = 0; x < roi.width; ++x) {
+          const double w = weights.at<double>(y, x);
+          if (w <= 0) continue;
+          const Eigen::Vector2d d(x0 + x - c.x(), y0 + y - c.y());
+          cov += w * d * d.transpose();
+        }
+      }
+      cov /= sw;
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
+      const double lmin = std::max(eig.eigenvalues()[0], 1e-12), lmax = std::max(eig.eigenvalues()[1], 1e-12);
+      const double roundness = std::sqrt(lmin / lmax);
+      // A uniform ellipse with semi-axes a, b has second moments a^2 / 4, b^2 / 4; the pixel
+      // grid adds 1/12 px^2 per axis.
+      const double a = 2 * std::sqrt(std::max(lmax - 1.0 / 12, 1e-12));
+      const double b = 2 * std::sqrt(std::max(lmin - 1.0 / 12, 1e-12));
+      const double fill = sw / (M_PI * a * b);
+      if (roundness < options.min_roundness || fill < options.min_fill) {
+        ++result->num_rejected_shape;
+        continue;
+      }
+      ColourMarkerDetection det;
+      det.colour_id = range.id;
+      det.centre_px = c;
+      det.area_px = sw;
+      det.roundness = roundness;
+      if (camera && options.perspective_correction) Correct(*camera, &det);
+      result->markers.push_back(det);
+    }
+  }
+
+  // Moves a silhouette centroid to the projection of the sphere's centre.
+  static void Correct(const Camera& camera, ColourMarkerDetection* det) {
+    const auto ray = camera.Unproject(det->centre_px);
+    if (!ray) return;
+    const Eigen::Vector2d m(ray->x(), ray->y());
+    const double r = m.norm();
+    if (r < 1e-9) return;
+    Eigen::Matrix<double, 2, 3> j;
+    if (!camera.Project(*ray, &j)) return;
+    const double det_j = std::abs(j.leftCols<2>().determinant());
+    if (det_j <= 0) return;
+    const double ab = det->area_px / det_j / M_PI;  // product of the semi-axes, normalised
+    double theta = std::atan(r), s2 = 0;
+    for (int it = 0; it < 8; ++it) {
+      const double c2 = std::cos(theta) * std::cos(theta);
+      for (int k = 0; k < 8; ++k) s2 = ab * std::pow(std::max(c2 - s2, 1e-12), 1.5) / std::sqrt(std::max(1 - s2, 1e-12));
+      s2 = std::clamp(s2, 0.0, 0.25);
+      theta = std::atan(r - SphereSilhouetteOffset(theta, std::asin(std::sqrt(s2))));
+    }
+    const Eigen::Vector2d corrected = m / r * std::tan(theta);
+    const auto px = camera.Project(Eigen::Vector3d(corrected.x(), corrected.y(), 1.0));
+    if (!px || !px->allFinite()) return;
+    det->perspective_offset_px = (*px - det->centre_px).norm();
+    det->centre_px = *px;
+  }
+};
+
+ColourMarkerDetector::ColourMarkerDetector(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+ColourMarkerDetector::~ColourMarkerDetector() = default;
+
+std::unique_ptr<ColourMarkerDetector> ColourMarkerDetector::Create(
+    const ColourMarkerDetectorOptions& options) {
+  const std::string problem = options.Check();
+  if (!problem.empty()) ThrowInputError("ColourMarkerDetectorOptions", "", problem);
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  return std::unique_ptr<ColourMarkerDetector>(new ColourMarkerDetector(std::move(impl)));
+}
+
+ColourMarkerResult ColourMarkerDetector::Detect(const ImageView& image, const Camera* camera) {
+  CheckImageOrThrow(image, "ColourMarkerDetector", (1u << 3) | (1u << 4));
+  const auto t0 = Clock::now();
+  const cv::Mat in(image.height, image.width, CV_8UC(image.channels),
+                   const_cast<std::uint8_t*>(image.data), image.stride_bytes);
+  if (image.channels == 4) cv::cvtColor(in, impl_->bgr, cv::COLOR_BGRA2BGR);
+  else impl_->bgr = in;
+  cv::cvtColor(impl_->bgr, impl_->hsv, cv::COLOR_BGR2HSV);
+  ColourMarkerResult result;
+  for (const ColourRange& range : impl_->options.colours) impl_->DetectColour(range, camera, &result);
+  impl_->bgr.release();  // may alias the caller's pixels
+  std::sort(result.markers.begin(), result.markers.end(),
+            [](const ColourMarkerDetection& a, const ColourMarkerDetection& b) {
+              return a.colour_id != b.colour_id ? a.colour_id < b.colour_id : a.area_px > b.area_px;
+            });
+  result.detect_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  return result;
+}
+
+FrameObservations ToFrameObservations(const ColourMarkerResult& result, CameraId camera,
+                                      std::int64_t frame_index, double timestamp_s) {
+  FrameObservations obs;
+  obs.camera = camera;
+  obs.frame_index = frame_index;
+  obs.timestamp_s = timestamp_s;
+  for (const ColourMarkerDetection& d : result.markers) {
+    obs.observations.push_back(Observation2D{MarkerId(d.colour_id), d.centre_px, d.roundness});
+  }
+  return obs;
+}
+
+}  // namespace meshsteer::detect

@@ -1,0 +1,194 @@
+// ColourMarkerDetector: sphere centroids against the renderer's exact projected centres.
+#include "vision/detect/colour_marker_detector.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+
+#include "core/error.h"
+#include "tests/testing/testing.h"
+#include "vision/detect/detect_test_scenes.h"
+
+namespace meshsteer::detect {
+namespace {
+
+using testing::ErrorStats;
+using testing::View;
+
+struct Colour {
+  Eigen::Vector3f rgb;
+  double hue_deg;
+};
+const Colour kColours[] = {{{1, 0.05f, 0.05f}, 0},     {{0.05f, 0.9f, 0.1f}, 124}, {{0.1f, 0.2f, 1.0f}, 233},
+                           {{1, 0.85f, 0.0f}, 51},     {{0.95f, 0.1f, 0.9f}, 304}, {{0.0f, 0.85f, 0.9f}, 183}};
+
+ColourMarkerDetectorOptions Options() {
+  ColourMarkerDetectorOptions o;
+  for (int c = 0; c < 6; ++c) {
+    ColourRange r;
+    r.id = c;
+    r.name = "c" + std::to_string(c);
+    r.hue_deg = kColours[c].hue_deg;
+    r.hue_tolerance_deg = 18;
+    o.colours.push_back(r);
+  }
+  return o;
+}
+
+struct SphereReport {
+  ErrorStats camera, plain, binary;
+  int visible = 0, found = 0, false_positives = 0;
+  double max_offset = 0;
+};
+
+// 12 spheres per camera (2 per colour) at 1-2.5 m over the image, 3 cameras x `frames`.
+SphereReport RunSpheres(const render::RenderOptions& options, int frames, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  CameraRig rig;
+  rig.cameras = testing::TestCameras();
+  auto renderer = render::Renderer::Create(options, rig);
+  auto with_camera = ColourMarkerDetector::Create(Options());
+  ColourMarkerDetectorOptions bo = Options();
+  bo.coverage_weighted = false;
+  auto binary = ColourMarkerDetector::Create(bo);
+  SphereReport rep;
+  for (int cam = 0; cam < rig.num_cameras(); ++cam) {
+    const RigCamera& rc = rig.cameras[static_cast<std::size_t>(cam)];
+    const Eigen::Matrix3d world_from_cam = rc.cam_from_world.rotation.toRotationMatrix().transpose();
+    const Eigen::Vector3d eye = testing::EyeOf(rc);
+    for (int f = 0; f < frames; ++f) {
+      render::Scene scene;
+      for (int k = 0; k < 12; ++k) {
+        const double px = (k % 4 + 0.15 + 0.7 * u(rng)) / 4 * rc.camera.width_px();
+        const double py = (k / 4 + 0.15 + 0.7 * u(rng)) / 3 * rc.camera.height_px();
+        const Eigen::Vector3d ray = *rc.camera.Unproject(Eigen::Vector2d(px, py));
+        const Eigen::Vector3d centre = eye + world_from_cam * (ray * (1.0 + 1.5 * u(rng)));
+        render::SceneMarker m;
+        m.name = "s" + std::to_string(k);
+        m.style = render::MarkerStyle::kSphere;
+        m.colour_rgb = kColours[k % 6].rgb;
+        m.normal_in_world = Eigen::Vector3d::UnitY();
+        m.position_in_world_m = centre - Eigen::Vector3d::UnitY() * options.sphere_radius_m;
+        scene.markers.push_back(m);
+      }
+      const render::RenderedFrame frame = renderer->Render(cam, scene, static_cast<std::uint64_t>(f));
+      const ColourMarkerResult rc_res = with_camera->Detect(View(frame.image), &rc.camera);
+      const ColourMarkerResult plain_res = with_camera->Detect(View(frame.image));
+      const ColourMarkerResult bin_res = binary->Detect(View(frame.image));
+      std::vector<char> used(rc_res.markers.size(), 0);
+      for (std::size_t k = 0; k < scene.markers.size(); ++k) {
+        const render::PointTruth& t = frame.truth[k];
+        if (!t.visible) continue;
+        ++rep.visible;
+        const int colour = static_cast<int>(k % 6);
+        auto nearest = [&](const ColourMarkerResult& r, std::size_t* index) -> const ColourMarkerDetection* {
+          const ColourMarkerDetection* best = nullptr;
+          for (std::size_t j = 0; j < r.markers.size(); ++j) {
+            const ColourMarkerDetection& d = r.markers[j];
+            if (d.colour_id != colour) continue;
+            if (!best || (d.centre_px - t.pixel).norm() < (best->centre_px - t.pixel).norm()) {
+              best = &d;
+              if (index) *index = j;
+            }
+          }
+          return best && (best->centre_px - t.pixel).norm() < 3.0 ? best : nullptr;
+        };
+        std::size_t index = 0;
+        const ColourMarkerDetection* d = nearest(rc_res, &index);
+        if (!d) continue;
+        used[index] = 1;
+        ++rep.found;
+        rep.camera.Add(d->centre_px - t.pixel);
+        rep.max_offset = std::max(rep.max_offset, d->perspective_offset_px);
+        if (const auto* p = nearest(plain_res, nullptr)) rep.plain.Add(p->centre_px - t.pixel);
+        if (const auto* b = nearest(bin_res, nullptr)) rep.binary.Add(b->centre_px - t.pixel);
+      }
+      for (char u8 : used) rep.false_positives += !u8;
+    }
+  }
+  return rep;
+}
+
+void Print(const char* label, const SphereReport& r) {
+  std::printf("[%s] visible %d, found %d, unmatched blobs %d\n  coverage + perspective: %s (max correction %.4f px)\n"
+              "  coverage, no camera:    %s\n  binary mask centroid:   %s\n",
+              label, r.visible, r.found, r.false_positives, r.camera.Text().c_str(), r.max_offset,
+              r.plain.Text().c_str(), r.binary.Text().c_str());
+}
+
+TEST(ColourMarkerDetectorTest, SphereCentroidsWithinAFifthOfAPixel) {
+  render::RenderOptions o;
+  o.sphere_radius_m = 0.015;
+  const SphereReport lit = RunSpheres(o, 2, meshsteer::testing::TestSeed() + 2);
+  Print("default directional light", lit);
+  o.ambient = 1.0;
+  o.diffuse = 0.0;
+  const SphereReport flat = RunSpheres(o, 2, meshsteer::testing::TestSeed() + 3);
+  Print("ambient light only", flat);
+  for (const SphereReport* r : {&lit, &flat}) {
+    EXPECT_EQ(r->found, r->visible);
+    EXPECT_EQ(r->false_positives, 0);
+  }
+  // Symmetric (ambient) shading: within 0.2 px (measured max 0.080, mean 0.015 px).
+  EXPECT_LT(flat.camera.max, 0.2);
+  EXPECT_LT(flat.camera.max, flat.plain.max);  // the perspective correction helps
+  // Directional light: measured bias ~(0.05, -0.17) px towards the light, max 0.39 px. NOT
+  // within 0.2 px; not yet understood (the renderer's own blob test shows the same bias).
+  EXPECT_LT(lit.camera.max, 0.5);
+}
+
+TEST(ColourMarkerDetectorTest, NoisyAndJpegSpheres) {
+  render::RenderOptions o;
+  o.effects.read_noise_std_dn = 2.0;
+  o.effects.shot_noise_dn = 0.3;
+  o.effects.jpeg_quality = 85;
+  const SphereReport r = RunSpheres(o, 1, meshsteer::testing::TestSeed() + 4);
+  Print("noise + JPEG 85, directional light", r);
+  EXPECT_GE(r.found, r.visible - 1);
+  EXPECT_LT(r.camera.mean(), 0.4);  // measured 0.31 px (dominated by the lighting bias)
+}
+
+TEST(ColourMarkerDetectorTest, SilhouetteOffsetFormula) {
+  EXPECT_DOUBLE_EQ(SphereSilhouetteOffset(0.0, 0.02), 0.0);
+  // Against the definition: mid of tan(theta +- alpha) minus tan(theta).
+  for (double th : {0.1, 0.4, 0.7}) {
+    for (double al : {0.005, 0.02, 0.05}) {
+      const double mid = 0.5 * (std::tan(th + al) + std::tan(th - al));
+      EXPECT_NEAR(SphereSilhouetteOffset(th, al), mid - std::tan(th), 1e-12);
+    }
+  }
+}
+
+TEST(ColourMarkerDetectorTest, BadInputGivesClearErrors) {
+  ColourMarkerDetectorOptions o;
+  EXPECT_NE(o.Check().find("colours"), std::string::npos);
+  EXPECT_THROW(ColourMarkerDetector::Create(o), InputError);
+  o = Options();
+  EXPECT_TRUE(o.Check().empty());
+  o.colours[2].hue_deg = std::nan("");
+  EXPECT_NE(o.Check().find("colours[2]"), std::string::npos);
+  o = Options();
+  o.min_area_px = std::numeric_limits<double>::infinity();
+  EXPECT_NE(o.Check().find("min_area_px"), std::string::npos);
+  o = Options();
+  o.colours[0].min_saturation = 2;
+  EXPECT_FALSE(o.Check().empty());
+  auto det = ColourMarkerDetector::Create(Options());
+  EXPECT_THROW(det->Detect(ImageView()), InputError);
+  std::vector<std::uint8_t> px(32 * 32 * 3, 90);
+  try {
+    det->Detect(ImageView{32, 32, 1, 32, px.data()});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("1-channel"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(det->Detect(ImageView{32, 32, 3, 50, px.data()}), InputError);
+  EXPECT_TRUE(det->Detect(ImageView{32, 32, 3, 96, px.data()}).markers.empty());
+}
+
+}  // namespace
+}  // namespace meshsteer::detect

@@ -1,0 +1,82 @@
+// Detection time on a rendered 1280 x 720 frame with 15 tags (0.5-2.5 m): full frame at
+// quad_decimate 2 and 1, and tracking mode (windows around the true tags); with and without
+// our edge refinement. One thread.
+#include <benchmark/benchmark.h>
+
+#include <random>
+
+#include "vision/detect/apriltag_detector.h"
+#include "vision/detect/colour_marker_detector.h"
+#include "vision/detect/detect_test_scenes.h"
+
+namespace meshsteer::detect {
+namespace {
+
+struct Frame {
+  render::RenderedFrame frame;
+  std::vector<TagPrediction> predictions;
+  Camera camera;
+};
+
+const Frame& TagFrame() {
+  static const Frame f = [] {
+    std::mt19937 rng(7);
+    CameraRig rig;
+    rig.cameras = {testing::TestCameras()[0]};
+    render::RenderOptions o;
+    o.tag_size_m = 0.05;
+    o.tag_border_m = 0.008;
+    auto renderer = render::Renderer::Create(o, rig);
+    Frame out;
+    out.camera = rig.cameras[0].camera;
+    out.frame = renderer->Render(0, testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 0.5, 2.5, 0.8), 0);
+    for (const auto& [id, t] : testing::TagTruths(out.frame.truth)) {
+      if (!t.visible) continue;
+      TagPrediction p;
+      p.id = id;
+      for (int c = 0; c < 4; ++c) p.corners_px[static_cast<std::size_t>(c)] = t.corners[c] + Eigen::Vector2d(2, -2);
+      out.predictions.push_back(p);
+    }
+    return out;
+  }();
+  return f;
+}
+
+void BM_FullFrame(benchmark::State& state) {
+  const Frame& f = TagFrame();
+  AprilTagDetectorOptions o;
+  o.quad_decimate = static_cast<double>(state.range(0));
+  o.refinement = state.range(1) ? CornerRefinement::kEdges : CornerRefinement::kNone;
+  auto det = AprilTagDetector::Create(o);
+  std::size_t tags = 0;
+  for (auto _ : state) {
+    const TagDetectionResult r = det->Detect(testing::View(f.frame.image));
+    tags = r.tags.size();
+    benchmark::DoNotOptimize(r.tags.data());
+  }
+  state.counters["tags"] = static_cast<double>(tags);
+  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_FullFrame)->Args({2, 0})->Args({2, 1})->Args({1, 1})->Unit(benchmark::kMillisecond);
+
+void BM_Tracking(benchmark::State& state) {
+  const Frame& f = TagFrame();
+  AprilTagDetectorOptions o;
+  o.refinement = state.range(0) ? CornerRefinement::kEdges : CornerRefinement::kNone;
+  auto det = AprilTagDetector::Create(o);
+  std::size_t tags = 0;
+  for (auto _ : state) {
+    const TagDetectionResult r = det->Track(testing::View(f.frame.image), f.predictions);
+    tags = r.tags.size();
+    benchmark::DoNotOptimize(r.tags.data());
+  }
+  state.counters["tags"] = static_cast<double>(tags);
+  state.counters["predicted"] = static_cast<double>(f.predictions.size());
+  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Tracking)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace meshsteer::detect
+
+BENCHMARK_MAIN();

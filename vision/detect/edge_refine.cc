@@ -1,0 +1,374 @@
+#include "vision/detect/edge_refine.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <vector>
+
+namespace meshsteer::detect {
+namespace {
+
+// Bilinear interpolation; nullopt outside [0, w-1] x [0, h-1].
+inline std::optional<double> Bilinear(const GrayView& g, double x, double y) {
+  if (!(x >= 0.0 && y >= 0.0 && x <= g.width - 1 && y <= g.height - 1)) return std::nullopt;
+  const int x0 = std::min(static_cast<int>(x), g.width - 2 < 0 ? 0 : g.width - 2);
+  const int y0 = std::min(static_cast<int>(y), g.height - 2 < 0 ? 0 : g.height - 2);
+  const int x1 = std::min(x0 + 1, g.width - 1), y1 = std::min(y0 + 1, g.height - 1);
+  const double fx = x - x0, fy = y - y0;
+  const unsigned char* r0 = g.data + static_cast<std::size_t>(y0) * g.stride;
+  const unsigned char* r1 = g.data + static_cast<std::size_t>(y1) * g.stride;
+  const double top = r0[x0] + fx * (r0[x1] - r0[x0]);
+  const double bottom = r1[x0] + fx * (r1[x1] - r1[x0]);
+  return top + fy * (bottom - top);
+}
+
+struct Line {
+  Eigen::Vector2d n = Eigen::Vector2d::UnitX();  // unit normal
+  double rho = 0.0;                              // n . p = rho on the line
+};
+
+// Maps between pixels and the space where sides are straight (pixels, or normalised
+// undistorted coordinates with a camera).
+class FitSpace {
+ public:
+  explicit FitSpace(const Camera* camera) : camera_(camera) {}
+  std::optional<Eigen::Vector2d> FromPixel(const Eigen::Vector2d& px) const {
+    if (!camera_) return px;
+    const auto ray = camera_->Unproject(px);
+    if (!ray) return std::nullopt;
+    return Eigen::Vector2d(ray->x(), ray->y());
+  }
+  std::optional<Eigen::Vector2d> ToPixel(const Eigen::Vector2d& p) const {
+    if (!camera_) return p;
+    return camera_->Project(Eigen::Vector3d(p.x(), p.y(), 1.0));
+  }
+  // Pixels per fit-space unit (for thresholds and reporting).
+  double scale() const { return camera_ ? 0.5 * (camera_->fx() + camera_->fy()) : 1.0; }
+
+ private:
+  const Camera* camera_;
+};
+
+double Median(std::vector<double> v) {
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
+  return v[mid];
+}
+
+// Weighted total least squares with MAD-based outlier rejection.
+bool FitLineRobust(const std::vector<Eigen::Vector2d>& pts, const std::vector<double>& w,
+                   double min_threshold, double outlier_sigmas, int min_points, Line* line,
+                   int* num_inliers, double* rms) {
+  std::vector<char> keep(pts.size(), 1);
+  for (int round = 0; round < 4; ++round) {
+    double sw = 0;
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    int n = 0;
+    for (std::size_t j = 0; j < pts.size(); ++j) {
+      if (!keep[j]) continue;
+      sw += w[j];
+      mean += w[j] * pts[j];
+      ++n;
+    }
+    if (n < min_points || sw <= 0) return false;
+    mean /= sw;
+    Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+    for (std::size_t j = 0; j < pts.size(); ++j) {
+      if (!keep[j]) continue;
+      const Eigen::Vector2d d = pts[j] - mean;
+      cov += w[j] * d * d.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
+    line->n = eig.eigenvectors().col(0).normalized();
+    line->rho = line->n.dot(mean);
+    std::vector<double> abs_res;
+    abs_res.reserve(pts.size());
+    double ss = 0;
+    for (std::size_t j = 0; j < pts.size(); ++j) {
+      if (!keep[j]) continue;
+      const double r = line->n.dot(pts[j]) - line->rho;
+      abs_res.push_back(std::abs(r));
+      ss += r * r;
+    }
+    *num_inliers = n;
+    *rms = std::sqrt(ss / n);
+    if (round == 3) break;
+    const double threshold = std::max(outlier_sigmas * 1.4826 * Median(abs_res), min_threshold);
+    bool changed = false;
+    for (std::size_t j = 0; j < pts.size(); ++j) {
+      const bool k = std::abs(line->n.dot(pts[j]) - line->rho) <= threshold;
+      if (k != static_cast<bool>(keep[j])) changed = true;
+      keep[j] = k;
+    }
+    if (!changed) break;
+  }
+  return true;
+}
+
+double DistanceToLine(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& p) {
+  const Eigen::Vector2d d = (b - a).normalized();
+  const Eigen::Vector2d q = p - a;
+  return std::abs(d.x() * q.y() - d.y() * q.x());
+}
+
+}  // namespace
+
+std::string EdgeRefineOptions::Check() const {
+  auto bad = [](double v) { return !std::isfinite(v); };
+  if (bad(window_px) || window_px < 0.5 || window_px > 50) return "window_px must be in [0.5, 50]";
+  if (bad(sample_step_px) || sample_step_px < 0.05 || sample_step_px > 20) {
+    return "sample_step_px must be in [0.05, 20]";
+  }
+  if (bad(corner_margin_px) || corner_margin_px < 0) return "corner_margin_px must be >= 0";
+  if (bad(min_contrast_dn) || min_contrast_dn < 0) return "min_contrast_dn must be >= 0";
+  if (bad(outlier_sigmas) || outlier_sigmas <= 0) return "outlier_sigmas must be > 0";
+  if (min_iterations < 1 || max_iterations < min_iterations || max_iterations > 50) {
+    return "iterations: need 1 <= min_iterations <= max_iterations <= 50";
+  }
+  if (bad(convergence_px) || convergence_px < 0) return "convergence_px must be >= 0";
+  if (min_points_per_side < 2) return "min_points_per_side must be >= 2";
+  if (bad(max_corner_shift_px) || max_corner_shift_px <= 0) return "max_corner_shift_px must be > 0";
+  return "";
+}
+
+QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vector2d, 4>& corners_px,
+                               int cells_across, const EdgeRefineOptions& options,
+                               const Camera* camera) {
+  QuadRefinement out;
+  out.corners_px = corners_px;
+  if (gray.data == nullptr || gray.width < 2 || gray.height < 2) {
+    out.failure = "empty image";
+    return out;
+  }
+  for (const auto& c : corners_px) {
+    if (!c.allFinite()) {
+      out.failure = "non-finite corner";
+      return out;
+    }
+  }
+  const FitSpace space(camera);
+  const double scale = space.scale();
+  std::array<Eigen::Vector2d, 4> fit_corners;
+  for (int i = 0; i < 4; ++i) {
+    const auto f = space.FromPixel(corners_px[static_cast<std::size_t>(i)]);
+    if (!f) {
+      out.failure = "corner cannot be undistorted";
+      return out;
+    }
+    fit_corners[static_cast<std::size_t>(i)] = *f;
+  }
+  const Eigen::Vector2d centre_px =
+      0.25 * (corners_px[0] + corners_px[1] + corners_px[2] + corners_px[3]);
+  cells_across = std::max(cells_across, 1);
+
+  std::vector<Eigen::Vector2d> pts;
+  std::vector<double> weights, contrasts;
+  std::vector<double> profile;
+  std::array<Line, 4> lines;
+  std::array<Eigen::Vector2d, 4> px_corners = corners_px;
+  for (int iter = 0; iter < options.max_iterations; ++iter) {
+    for (int i = 0; i < 4; ++i) {
+      const auto si = static_cast<std::size_t>(i), sj = static_cast<std::size_t>((i + 1) % 4);
+      const Eigen::Vector2d& a_px = px_corners[si];
+      const Eigen::Vector2d& b_px = px_corners[sj];
+      const double side_px = (b_px - a_px).norm();
+      // Width of the border band next to this side (the quad's extent across it / cells).
+      const double across = std::min(DistanceToLine(a_px, b_px, px_corners[(si + 2) % 4]),
+                                     DistanceToLine(a_px, b_px, px_corners[(si + 3) % 4]));
+      const double half = std::max(1.0, std::min(options.window_px, 0.5 * across / cells_across));
+      const double margin = options.corner_margin_px + 0.05 * side_px;
+      const int num = static_cast<int>(std::floor((side_px - 2 * margin) / options.sample_step_px));
+      if (side_px <= 0 || num < options.min_points_per_side) {
+        out.failure = "side " + std::to_string(i) + " too short";
+        out.corners_px = corners_px;
+        return out;
+      }
+      // The first iteration locates the edge coarsely (the strongest step within a wider window,
+      // as libapriltag's corners can be several pixels off on steep tilts); later ones refine.
+      const bool coarse = iter == 0 && options.coarse_search;
+      const double reach = coarse ? std::max(half, std::max(2.5, 0.9 * across / cells_across)) : half;
+      const int num_steps = std::max(2, static_cast<int>(std::ceil(2 * reach / 0.25)));
+      const double ds = 2 * reach / num_steps;
+      pts.clear();
+      weights.clear();
+      contrasts.clear();
+      const Eigen::Vector2d& fa = fit_corners[si];
+      const Eigen::Vector2d& fb = fit_corners[sj];
+      std::vector<std::vector<double>> profiles;
+      std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> frames;  // point, outward normal
+      for (int k = 0; k < num; ++k) {
+        const double t = (margin + (k + 0.5) * (side_px - 2 * margin) / num) / side_px;
+        const double dt = 0.5 / side_px;
+        const auto p = space.ToPixel(fa + t * (fb - fa));
+        const auto p_minus = space.ToPixel(fa + (t - dt) * (fb - fa));
+        const auto p_plus = space.ToPixel(fa + (t + dt) * (fb - fa));
+        if (!p || !p_minus || !p_plus) continue;
+        const Eigen::Vector2d tangent = (*p_plus - *p_minus).normalized();
+        Eigen::Vector2d normal(-tangent.y(), tangent.x());
+        if (normal.dot(*p - centre_px) < 0) normal = -normal;  // outwards
+        profile.clear();
+        bool inside = true;
+        for (int m = 0; m <= num_steps && inside; ++m) {
+          const Eigen::Vector2d q = *p + (-reach + m * ds) * normal;
+          const auto v = Bilinear(gray, q.x(), q.y());
+          if (!v) inside = false;
+          else profile.push_back(*v);
+        }
+        if (!inside) continue;
+        profiles.push_back(profile);
+        frames.emplace_back(*p, normal);
+      }
+      int rising = 0;
+      for (const auto& pr : profiles) rising += pr.back() > pr.front();
+      const double polarity = 2 * rising >= static_cast<int>(profiles.size()) ? 1.0 : -1.0;
+      for (std::size_t k = 0; k < profiles.size(); ++k) {
+        const std::vector<double>& pr = profiles[k];
+        double e = 0, contrast = 0;
+        if (coarse) {
+          // Strongest step of the side's polarity, parabola through the derivative's peak.
+          int best = -1;
+          double best_d = 0;
+          for (int m = 1; m + 1 < static_cast<int>(pr.size()); ++m) {
+            const double d = polarity * (pr[static_cast<std::size_t>(m) + 1] - pr[static_cast<std::size_t>(m) - 1]);
+            if (d > best_d) {
+              best_d = d;
+              best = m;
+            }
+          }
+          if (best < 2 || best + 2 >= static_cast<int>(pr.size())) continue;
+          const auto d_at = [&](int m) {
+            return polarity * (pr[static_cast<std::size_t>(m) + 1] - pr[static_cast<std::size_t>(m) - 1]);
+          };
+          const double dm = d_at(best - 1), d0 = d_at(best), dp = d_at(best + 1);
+          const double curv = dm - 2 * d0 + dp;
+          const double off = curv < 0 ? std::clamp(0.5 * (dm - dp) / curv, -0.5, 0.5) : 0.0;
+          e = -reach + (best + off) * ds;
+          // Contrast: the levels one border half-cell either side of the step.
+          const int w = std::max(1, static_cast<int>(std::lround(half / ds)));
+          const int lo = std::max(0, best - w), hi = std::min(static_cast<int>(pr.size()) - 1, best + w);
+          contrast = pr[static_cast<std::size_t>(hi)] - pr[static_cast<std::size_t>(lo)];
+        } else {
+          double integral = 0;
+          for (std::size_t m = 0; m + 1 < pr.size(); ++m) integral += 0.5 * (pr[m] + pr[m + 1]);
+          integral *= ds;
+          const double dark = pr.front(), light = pr.back();
+          contrast = light - dark;
+          if (std::abs(dark - light) < 1e-9) continue;
+          e = (integral - dark * reach - light * reach) / (dark - light);
+          if (!(std::abs(e) < reach)) continue;
+        }
+        if (std::abs(contrast) < std::max(options.min_contrast_dn, 1e-6)) continue;
+        const auto f = space.FromPixel(frames[k].first + e * frames[k].second);
+        if (!f) continue;
+        pts.push_back(*f);
+        weights.push_back(std::abs(contrast));
+        contrasts.push_back(contrast);
+      }
+      // Keep the side's majority polarity.
+      int positive = 0;
+      for (double c : contrasts) positive += c > 0;
+      const bool want_positive = 2 * positive >= static_cast<int>(contrasts.size());
+      std::vector<Eigen::Vector2d> kept;
+      std::vector<double> kept_w;
+      for (std::size_t j = 0; j < pts.size(); ++j) {
+        if ((contrasts[j] > 0) == want_positive) {
+          kept.push_back(pts[j]);
+          kept_w.push_back(weights[j]);
+        }
+      }
+      int inliers = 0;
+      double rms = 0;
+      if (!FitLineRobust(kept, kept_w, 0.05 / scale, options.outlier_sigmas,
+                         options.min_points_per_side, &lines[si], &inliers, &rms)) {
+        out.failure = "side " + std::to_string(i) + ": too few edge points (" +
+                      std::to_string(kept.size()) + ")";
+        out.corners_px = corners_px;
+        return out;
+      }
+      out.edge_points[si] = inliers;
+      out.edge_rms_px[si] = rms * scale;
+    }
+    // Corners: intersections of adjacent sides.
+    double max_move = 0;
+    for (int i = 0; i < 4; ++i) {
+      const Line& l0 = lines[static_cast<std::size_t>((i + 3) % 4)];
+      const Line& l1 = lines[static_cast<std::size_t>(i)];
+      Eigen::Matrix2d a;
+      a << l0.n.transpose(), l1.n.transpose();
+      const double det = a.determinant();
+      if (std::abs(det) < 1e-3) {
+        out.failure = "sides " + std::to_string((i + 3) % 4) + " and " + std::to_string(i) +
+                      " are nearly parallel";
+        out.corners_px = corners_px;
+        return out;
+      }
+      const Eigen::Vector2d x = a.inverse() * Eigen::Vector2d(l0.rho, l1.rho);
+      const auto px = space.ToPixel(x);
+      if (!px || !px->allFinite() ||
+          (*px - corners_px[static_cast<std::size_t>(i)]).norm() > options.max_corner_shift_px) {
+        out.failure = "corner " + std::to_string(i) + " moved more than max_corner_shift_px";
+        out.corners_px = corners_px;
+        return out;
+      }
+      max_move = std::max(max_move, (*px - px_corners[static_cast<std::size_t>(i)]).norm());
+      fit_corners[static_cast<std::size_t>(i)] = x;
+      px_corners[static_cast<std::size_t>(i)] = *px;
+    }
+    if (iter + 1 >= options.min_iterations && max_move < options.convergence_px) break;
+  }
+  // Sanity check of the result: half a border cell inside each side must be as dark as inside
+  // the others (the band is one colour all round), else a side snapped to another edge (e.g.
+  // the outer edge of the white margin, where libapriltag's quad sometimes lies on shaded,
+  // steeply tilted tags).
+  std::array<double, 4> inner{}, outer{};
+  double polarity = 0;
+  for (int i = 0; i < 4; ++i) {
+    const auto si = static_cast<std::size_t>(i), sj = static_cast<std::size_t>((i + 1) % 4);
+    const Eigen::Vector2d a = px_corners[si], b = px_corners[sj];
+    const double across = std::min(DistanceToLine(a, b, px_corners[(si + 2) % 4]),
+                                   DistanceToLine(a, b, px_corners[(si + 3) % 4]));
+    const double offset = 0.5 * across / cells_across;
+    Eigen::Vector2d normal(-(b - a).y(), (b - a).x());
+    normal.normalize();
+    if (normal.dot(0.5 * (a + b) - centre_px) < 0) normal = -normal;
+    double si_sum = 0, so_sum = 0;
+    int n = 0;
+    for (int k = 0; k < 16; ++k) {
+      const Eigen::Vector2d p = a + (0.2 + 0.6 * k / 15.0) * (b - a);
+      const auto vi = Bilinear(gray, (p - offset * normal).x(), (p - offset * normal).y());
+      const auto vo = Bilinear(gray, (p + offset * normal).x(), (p + offset * normal).y());
+      if (!vi || !vo) continue;
+      si_sum += *vi;
+      so_sum += *vo;
+      ++n;
+    }
+    if (n == 0) continue;
+    inner[si] = si_sum / n;
+    outer[si] = so_sum / n;
+    polarity += outer[si] - inner[si];
+  }
+  const double sign = polarity >= 0 ? 1.0 : -1.0;
+  std::array<double, 4> contrast{};
+  double darkest = sign * inner[0];
+  for (int i = 0; i < 4; ++i) {
+    contrast[static_cast<std::size_t>(i)] = sign * (outer[static_cast<std::size_t>(i)] - inner[static_cast<std::size_t>(i)]);
+    darkest = std::min(darkest, sign * inner[static_cast<std::size_t>(i)]);
+  }
+  std::array<double, 4> sorted = contrast;
+  std::sort(sorted.begin(), sorted.end());
+  const double typical = 0.5 * (sorted[1] + sorted[2]);
+  for (int i = 0; i < 4; ++i) {
+    if (sign * inner[static_cast<std::size_t>(i)] - darkest > 0.35 * typical) {
+      out.failure = "side " + std::to_string(i) + ": the border band inside it is not dark";
+      out.corners_px = corners_px;
+      return out;
+    }
+  }
+  out.ok = true;
+  out.corners_px = px_corners;
+  return out;
+}
+
+}  // namespace meshsteer::detect
