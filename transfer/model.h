@@ -1,0 +1,183 @@
+// The trained part-based model (paper sections 4 and 5): training from a mesh sequence and a
+// marker sequence, synthesis of new mesh frames from new markers, and the model file.
+//
+//   TrainOptions options;                      // defaults chosen by measurement
+//   options.synchronized = true;               // markers taken from the mesh frames
+//   TrainReport report;
+//   Model model = TrainModel(options, mesh, markers, spec, &report, progress);
+//   SaveModel("horse.msm", model);
+//   MeshSequence out = model.Synthesize({}, new_markers);
+//
+// Markers and mesh share one coordinate system and unit after `SynthesizeOptions::
+// mesh_from_markers` / `marker_scale` (default: they already do). Up axis: TrainOptions::up.
+#ifndef MESHSTEER_TRANSFER_MODEL_H_
+#define MESHSTEER_TRANSFER_MODEL_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "core/marker_trajectories.h"
+#include "core/rigid3.h"
+#include "transfer/marker_spec.h"
+#include "transfer/mesh_sequence.h"
+#include "transfer/pose_adaption.h"
+#include "transfer/pose_features.h"
+#include "transfer/progress.h"
+#include "transfer/regression.h"
+#include "transfer/segmentation.h"
+#include "transfer/shape_model.h"
+#include "transfer/skeleton.h"
+#include "transfer/synthesis.h"
+
+namespace meshsteer {
+
+struct TrainOptions {
+  SegmentationOptions segmentation;
+  ShapeModelOptions shape;
+  PoseFeatureOptions features;
+  RidgeOptions regression;
+  PoseAdaptionOptions adaption;
+  // true: marker frame i was taken from mesh frame i (the --synchronized case): the markers
+  // train the regression directly and are in mesh space. false: the markers are a different
+  // motion of the same kind; the regression trains on the mesh's own virtual markers and the
+  // markers only calibrate the pose adaption (stage D).
+  bool synchronized = false;
+  Eigen::Vector3d up = Eigen::Vector3d::UnitY();  // mesh up axis (the Sumner horse: +y)
+  // Default synthesis settings stored in the model.
+  SynthesisOptions synthesis;
+  int max_constraints_per_overlap = 48;
+
+  std::string Check() const;  // empty if valid
+};
+
+struct PartReport {
+  int core_vertices = 0;
+  int vertices = 0;          // with overlaps
+  int parent = -1;           // virtual skeleton
+  int shape_modes = 0;
+  double explained_variance = 1.0;
+  double rotation_loo_deg = 0.0;  // leave-one-out RMS of the predicted rotation (per axis)
+  double shape_loo = 0.0;         // leave-one-out RMS of the shape coefficients (mesh units)
+  std::vector<std::string> markers;  // spec markers on this part's core
+};
+
+struct TrainReport {
+  int num_mesh_frames = 0;
+  int num_marker_frames = 0;
+  int num_training_pairs = 0;
+  int num_vertices = 0;
+  double diagonal = 0.0;
+  SegmentationSummary segmentation;
+  std::vector<PartReport> parts;
+  int root_part = 0;
+  std::string reference;                  // "sacrum -> withers"
+  std::vector<std::string> limbs;         // "withers -> hoof_fl"
+  bool graph_derived = false;             // reference/limbs derived from the skeleton
+  double translation_loo_percent = 0.0;   // root translation LOO RMS, % of d
+  PoseAdaptionReport adaption;            // unsynchronised training only
+  double time_s = 0.0;
+  std::string Format() const;             // multi-line human-readable report
+};
+
+struct SynthesizeOptions {
+  SynthesisOptions solver;           // overrides the model's defaults if use_model_solver false
+  bool use_model_solver = true;
+  // Markers as positional constraints: -1 = as trained (yes if synchronized), 0 no, 1 yes.
+  int use_marker_positions = -1;
+  // Driving markers to mesh space: x_mesh = mesh_from_markers * (marker_scale * x_marker).
+  double marker_scale = 1.0;
+  Rigid3 mesh_from_markers;
+  bool warm_start = true;            // (reserved) start each frame from the previous one
+};
+
+struct SynthesizeReport {
+  int num_frames = 0;
+  int filled_values = 0;             // missing marker values replaced (hold / nearest valid)
+  std::vector<int> frames_with_filled_markers;  // 0-based
+  double seconds = 0.0;
+  double ms_per_frame = 0.0;
+};
+
+class Model {
+ public:
+  // --- data (public for serialisation and reports; treat as read-only) ---
+  int num_vertices = 0;
+  MeshTopology topology;
+  Eigen::Matrix3Xd rest;                 // 3 x N
+  MarkerSpec spec;                       // with the reference and limbs used
+  MarkerGraph graph;
+  bool markers_in_mesh_space = true;     // trained synchronized
+  Eigen::Vector3d up = Eigen::Vector3d::UnitY();
+  PoseFeatureOptions features;
+  std::vector<int> labels;               // N: disjoint part per vertex
+  std::vector<std::pair<int, int>> adjacent_pairs;
+  std::vector<std::vector<int>> overlaps;
+  VirtualSkeleton skeleton;
+  std::vector<PartShapeModel> parts;
+  std::vector<std::vector<double>> blend_weights;
+  std::vector<Eigen::Quaterniond> mean_body_rotations;  // K: mean of body_from_part rotations
+  RidgeRegression regression;            // features -> [rot 3K | root translation 3 | shapes]
+  FeatureAdaption adaption;              // driving features -> mesh feature space
+  SynthesisOptions synthesis;
+  int max_constraints_per_overlap = 48;
+
+  int num_parts() const { return static_cast<int>(parts.size()); }
+  // Must be called after the fields are set (TrainModel and LoadModel do).
+  void Finalize();
+
+  // One mesh frame (3 x N) from one marker frame (3 x M, spec order, mesh space, all finite).
+  // `next` (may be null) is the following frame, for movement directions.
+  Eigen::Matrix3Xd SynthesizeFrame(const SynthesisOptions& solver, bool use_marker_positions,
+                                   const Eigen::Matrix3Xd& markers,
+                                   const Eigen::Matrix3Xd* next = nullptr,
+                                   SynthesisState* state = nullptr) const;
+  // One mesh frame per marker frame. Throws InputError if a spec marker is absent from
+  // `markers` or a marker has no valid value at all.
+  MeshSequence Synthesize(const SynthesizeOptions& options, const MarkerTrajectories& markers,
+                          SynthesizeReport* report = nullptr,
+                          const ProgressCallback& progress = {}) const;
+
+ private:
+  Synthesizer synthesizer_;
+  std::vector<int> root_parts_of_markers_;
+};
+
+// Trains on `mesh` (all its frames) and `markers` (names as in `spec`). Throws InputError on
+// bad input: spec vertices out of range, spec markers missing from the marker file, markers
+// constant in time or NaN in every frame, a mismatch of frame counts with `synchronized`,
+// degenerate parts, invalid options.
+Model TrainModel(const TrainOptions& options, const MeshSequence& mesh,
+                 const MarkerTrajectories& markers, const MarkerSpec& spec,
+                 TrainReport* report = nullptr, const ProgressCallback& progress = {});
+
+// The same from plain frames: meshes[f] 3 x N, marker_frames[j] 3 x M (spec order; NaN =
+// missing). With synchronized, marker frame j belongs to mesh frame j.
+Model TrainModelFromFrames(const TrainOptions& options, const MeshTopology& topology,
+                           const Eigen::Matrix3Xd& rest, const std::vector<Eigen::Matrix3Xd>& meshes,
+                           const std::vector<Eigen::Matrix3Xd>& marker_frames,
+                           const MarkerSpec& spec, TrainReport* report = nullptr,
+                           const ProgressCallback& progress = {});
+
+// Reference edge and limbs from the virtual skeleton for a spec without them: the reference
+// is the most rigid pair of markers on the root part or its nearest parts; every other marker
+// gets a one-edge limb from the reference marker nearer to it in the skeleton.
+MarkerGraph DeriveMarkerGraph(const MarkerSpec& spec, const std::vector<int>& labels,
+                              const VirtualSkeleton& skeleton,
+                              const std::vector<Eigen::Matrix3Xd>& marker_frames, double diagonal,
+                              const Eigen::Vector3d& up);
+
+// Model file: binary, versioned ("MSHSTEER" + version + payload size + FNV-1a 64 checksum).
+void SaveModel(const std::string& path, const Model& model);
+// Throws InputError naming the file if it is not a model file, of another version, truncated,
+// or fails its checksum or size checks.
+Model LoadModel(const std::string& path);
+std::string SerializeModel(const Model& model);
+Model DeserializeModel(const std::string& bytes, const std::string& source);
+
+}  // namespace meshsteer
+
+#endif  // MESHSTEER_TRANSFER_MODEL_H_

@@ -1,0 +1,150 @@
+#include "transfer/model.h"
+
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "tests/testing/testing.h"
+#include "transfer/backend_test_util.h"
+
+namespace meshsteer {
+namespace {
+
+using ::testing::HasSubstr;
+
+TrainOptions FingerOptions(bool synchronized) {
+  TrainOptions o;
+  o.segmentation.num_parts = 3;
+  o.synchronized = synchronized;
+  o.up = Eigen::Vector3d::UnitZ();  // the finger stands along +y; its "ground" is the x-y plane
+  return o;
+}
+
+MarkerTrajectories Trajectories(const MarkerSpec& spec, const std::vector<Eigen::Matrix3Xd>& frames) {
+  MarkerTrajectories t(spec.names, static_cast<int>(frames.size()), 24.0);
+  for (size_t f = 0; f < frames.size(); ++f)
+    for (int k = 0; k < spec.num_markers(); ++k) t.Set(static_cast<int>(f), k, frames[f].col(k));
+  return t;
+}
+
+TEST(ModelTest, SynchronizedTrainingPredictsHeldOutFrames) {
+  const testing::Finger finger = testing::MakeFinger(24);
+  const auto& seq = finger.sequence;
+  // Train on the even frames, test on the odd ones.
+  std::vector<Eigen::Matrix3Xd> train, test;
+  for (int f = 0; f < seq.num_frames(); ++f) (f % 2 ? test : train).push_back(seq.frames[f]);
+  const auto markers = testing::VirtualMarkerFrames(train, finger.spec.vertices);
+  TrainReport report;
+  const Model model = TrainModelFromFrames(FingerOptions(true), seq.topology, *seq.rest, train,
+                                           markers, finger.spec, &report);
+  EXPECT_EQ(model.num_parts(), 3);
+  EXPECT_TRUE(report.graph_derived);
+  EXPECT_FALSE(report.Format().empty());
+  const double d = BoundingBoxDiagonal(*seq.rest);
+  const auto test_markers = testing::VirtualMarkerFrames(test, finger.spec.vertices);
+  double worst = 0.0;
+  for (size_t j = 0; j < test.size(); ++j) {
+    const Eigen::Matrix3Xd out = model.SynthesizeFrame(model.synthesis, true, test_markers[j]);
+    worst = std::max(worst, testing::RmsPercent(out, test[j], d));
+  }
+  EXPECT_LT(worst, 0.3);
+}
+
+TEST(ModelTest, UnsynchronisedTrainingWithAdaptedMarkers) {
+  const testing::Finger finger = testing::MakeFinger(24);
+  // The markers: the same kind of motion, timed differently (another phase, 40 frames).
+  const testing::Finger other = testing::MakeFinger(40, 36, 12, /*phase=*/1.0, 1.0, /*time_scale=*/1.0);
+  const auto markers = Trajectories(finger.spec, testing::VirtualMarkerFrames(other.sequence.frames, finger.spec.vertices));
+  TrainReport report;
+  const Model model = TrainModel(FingerOptions(false), finger.sequence, markers, finger.spec, &report);
+  EXPECT_TRUE(report.adaption.performed);
+  EXPECT_TRUE(report.adaption.cyclic);
+  SynthesizeReport sr;
+  const MeshSequence out = model.Synthesize({}, markers, &sr);
+  ASSERT_EQ(out.num_frames(), 40);
+  const double d = BoundingBoxDiagonal(*finger.sequence.rest);
+  double sum = 0.0;
+  for (int f = 0; f < 40; ++f) sum += testing::RmsPercent(out.frames[f], other.sequence.frames[f], d);
+  EXPECT_LT(sum / 40, 1.0);
+}
+
+TEST(ModelTest, MissingMarkerValuesAreFilledAndFlagged) {
+  const testing::Finger finger = testing::MakeFinger(12);
+  const auto frames = testing::VirtualMarkerFrames(finger.sequence.frames, finger.spec.vertices);
+  const Model model = TrainModel(FingerOptions(true), finger.sequence, Trajectories(finger.spec, frames), finger.spec);
+  MarkerTrajectories drive = Trajectories(finger.spec, frames);
+  drive.SetMissing(3, 4);
+  drive.SetMissing(0, 2);
+  SynthesizeReport report;
+  const MeshSequence out = model.Synthesize({}, drive, &report);
+  EXPECT_EQ(report.filled_values, 2);
+  EXPECT_EQ(report.frames_with_filled_markers, (std::vector<int>{0, 3}));
+  for (const auto& f : out.frames) EXPECT_TRUE(f.allFinite());
+}
+
+TEST(ModelTest, SaveLoadRoundTripAndCorruptFiles) {
+  const testing::Finger finger = testing::MakeFinger(12);
+  const auto frames = testing::VirtualMarkerFrames(finger.sequence.frames, finger.spec.vertices);
+  const Model model = TrainModel(FingerOptions(true), finger.sequence, Trajectories(finger.spec, frames), finger.spec);
+  testing::TempDir dir;
+  const std::string path = (dir / "finger.msm").string();
+  SaveModel(path, model);
+  const Model loaded = LoadModel(path);
+  const Eigen::Matrix3Xd a = model.SynthesizeFrame(model.synthesis, true, frames[5]);
+  const Eigen::Matrix3Xd b = loaded.SynthesizeFrame(loaded.synthesis, true, frames[5]);
+  EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0);
+  const std::string bytes = SerializeModel(model);
+  EXPECT_THAT([&] { DeserializeModel(bytes.substr(0, bytes.size() - 9), "m"); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("size mismatch")));
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x20;
+  EXPECT_THAT([&] { DeserializeModel(flipped, "m"); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("checksum")));
+  std::string version = bytes;
+  version[8] = 9;
+  EXPECT_THAT([&] { DeserializeModel(version, "m"); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("version")));
+  EXPECT_THAT([&] { DeserializeModel("hello", "m"); },
+              ::testing::ThrowsMessage<InputError>(HasSubstr("not a meshsteer model")));
+  for (const auto& broken : testing::MakeBrokenVariants(
+           std::vector<std::uint8_t>(bytes.begin(), bytes.end()), 20, testing::TestSeed()))
+    EXPECT_THROW(DeserializeModel(std::string(broken.bytes.begin(), broken.bytes.end()), "m"), InputError)
+        << broken.label;
+}
+
+TEST(ModelTest, BadInputsAreInputErrors) {
+  const testing::Finger finger = testing::MakeFinger(12);
+  const auto& seq = finger.sequence;
+  const auto frames = testing::VirtualMarkerFrames(seq.frames, finger.spec.vertices);
+  auto error_of = [&](const MeshSequence& mesh, const MarkerTrajectories& markers, const MarkerSpec& spec,
+                      bool synchronized) -> std::string {
+    try {
+      TrainModel(FingerOptions(synchronized), mesh, markers, spec);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  const MarkerTrajectories good = Trajectories(finger.spec, frames);
+  MarkerSpec out_of_range = finger.spec;
+  out_of_range.vertices[2] = seq.num_vertices() + 5;
+  EXPECT_THAT(error_of(seq, good, out_of_range, true), HasSubstr("out of range"));
+  MarkerSpec renamed = finger.spec;
+  renamed.names[1] = "elbow";
+  EXPECT_THAT(error_of(seq, good, renamed, true), HasSubstr("'elbow'"));
+  std::vector<Eigen::Matrix3Xd> still(12, frames[0]);
+  EXPECT_THAT(error_of(seq, Trajectories(finger.spec, still), finger.spec, false), HasSubstr("constant in time"));
+  MarkerTrajectories nan = good;
+  for (int f = 0; f < 12; ++f) nan.SetMissing(f, 3);
+  EXPECT_THAT(error_of(seq, nan, finger.spec, true), HasSubstr("no valid value"));
+  MarkerTrajectories short_markers = good.SubFrames(0, 8);
+  EXPECT_THAT(error_of(seq, short_markers, finger.spec, true), HasSubstr("one marker frame per mesh frame"));
+  MeshSequence still_mesh = seq;
+  for (auto& f : still_mesh.frames) f = *seq.rest;
+  EXPECT_THAT(error_of(still_mesh, good, finger.spec, true), HasSubstr("does not move"));
+}
+
+}  // namespace
+}  // namespace meshsteer
