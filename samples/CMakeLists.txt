@@ -2,6 +2,7 @@
 #   builtin/    a small procedural tube animation with markers (demo, tests)
 #   creatures/  procedural quadruped and biped: skeleton, skinned mesh, gaits, markers
 #   render/     software renderer of cameras, creatures, markers and calibration boards
+#   scene/      scene assembly and the `meshsteer synth` presets: rig, videos, ground truth
 meshsteer_add_library(meshsteer_sample_data
   SRCS builtin/sample_data.cc
   DEPS meshsteer_mesh_io meshsteer_core)
@@ -10,3 +11,4 @@ meshsteer_add_test(samples_sample_data_test SRCS builtin/sample_data_test.cc
 
 add_subdirectory(creatures)
 add_subdirectory(render)
+add_subdirectory(scene)

@@ -1,7 +1,5 @@
 # samples/render: software renderer of synthetic webcam images with exact 2D ground truth
 # (issue 3). OpenCV (aruco boards, JPEG, AVI) and libapriltag (tag codes) stay private.
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d aruco)
-find_package(apriltag REQUIRED)
 
 meshsteer_add_library(meshsteer_render
   SRCS
