@@ -3,9 +3,13 @@ meshsteer_add_library(meshsteer_commands
   SRCS
     convert.cc
     demo.cc
+    eval.cc
     file_kind.cc
     info.cc
-  DEPS meshsteer_marker_formats meshsteer_mesh_io meshsteer_calib meshsteer_sample_data)
+    progress_bar.cc
+    synth.cc
+  DEPS meshsteer_marker_formats meshsteer_mesh_io meshsteer_evaluation meshsteer_calib
+       meshsteer_sample_data meshsteer_scene)
 
 meshsteer_add_executable(meshsteer SRCS main.cc DEPS meshsteer_commands CLI11::CLI11)
 

@@ -4,6 +4,8 @@
 #ifndef MESHSTEER_APPS_COMMANDS_H_
 #define MESHSTEER_APPS_COMMANDS_H_
 
+#include <cstdint>
+#include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -33,6 +35,34 @@ struct ConvertOptions {
   bool force = false;  // replace an existing output
 };
 int RunConvert(const ConvertOptions& options, std::ostream& out);
+
+struct EvalOptions {
+  std::string truth, pred;  // compare two sequences
+  std::string rest;         // rest mesh giving d (default: truth's rest, else frame 1)
+  bool per_frame = false;
+  bool json = false;
+  // Held-out evaluation on one sequence with virtual markers.
+  bool heldout = false;
+  std::string mesh;
+  std::string protocol = "loo";
+  std::string frames;              // "A-B", 1-based; empty = all
+  int num_markers = 16;            // farthest-point sampled when marker_vertices is empty
+  std::vector<int> marker_vertices;
+  double noise_percent = 0.0;      // sigma per coordinate, % of the bounding-box diagonal
+  unsigned seed = 1;
+};
+int RunEval(const EvalOptions& options, std::ostream& out);
+
+struct SynthOptions {
+  bool list = false;
+  std::string preset;
+  std::string scene_file;  // YAML or JSON scene file (may start with `preset: NAME`)
+  std::string output_dir;
+  std::optional<std::uint64_t> seed;  // overrides the preset's / file's seed
+  int frames = 0;                     // > 0 overrides the number of frames
+  bool force = false;                 // replace a previous scene folder
+};
+int RunSynth(const SynthOptions& options, std::ostream& out);
 
 struct DemoOptions {
   std::string output_dir = "demo_out";

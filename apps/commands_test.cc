@@ -117,6 +117,40 @@ TEST(Meshsteer, CommandLineErrorsAndReservedNames) {
   EXPECT_NE(train.err.find("not available"), std::string::npos);
 }
 
+TEST(Meshsteer, SynthWritesASceneAndRejectsBadSceneFiles) {
+  testing::TempDir dir;
+  const RunResult list = RunMeshsteer(dir, "synth --list");
+  ASSERT_EQ(list.status, 0) << list.err;
+  EXPECT_NE(list.out.find("horse-trot-3cam"), std::string::npos);
+  const std::string out = (dir / "scene").string();
+  const RunResult r = RunMeshsteer(dir, "synth --preset smoke-tiny -o '" + out + "'");
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const char* f : {"cam0.avi", "cam1_timestamps.csv", "rig.yaml", "mesh/000001.obj",
+                        "markers.csv", "markers.yaml", "truth2d/cam0.csv", "README.md"}) {
+    EXPECT_TRUE(fs::exists(fs::path(out) / f)) << f;
+  }
+  // The scene's files read back through the other commands.
+  const RunResult info = RunMeshsteer(dir, "info '" + out + "/markers.csv' '" + out + "/rig.yaml' '" + out + "/mesh'");
+  EXPECT_EQ(info.status, 0) << info.err;
+  std::ofstream(dir / "bad.yaml") << "preset: smoke-tiny\nfps: -30\n";
+  const RunResult bad = RunMeshsteer(dir, "synth --scene '" + (dir / "bad.yaml").string() + "' -o '" + (dir / "b").string() + "'");
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_NE(bad.err.find("fps"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(dir / "b"));
+  EXPECT_EQ(RunMeshsteer(dir, "synth --preset no-such-preset -o '" + (dir / "c").string() + "'").status, 1);
+}
+
+TEST(Meshsteer, EvalComparesSequences) {
+  testing::TempDir dir;
+  ASSERT_EQ(RunMeshsteer(dir, "demo -o '" + (dir / "d").string() + "'").status, 0);
+  const std::string d = (dir / "d").string();
+  const RunResult same = RunMeshsteer(dir, "eval --truth '" + d + "/tube_obj' --pred '" + d + "/tube.glb' --json");
+  ASSERT_EQ(same.status, 0) << same.err;
+  EXPECT_NE(same.out.find("rms_percent"), std::string::npos) << same.out;
+  const RunResult mismatch = RunMeshsteer(dir, "eval --truth '" + d + "/tube_obj' --pred '" + d + "/tube_base.obj'");
+  EXPECT_EQ(mismatch.status, 1);
+}
+
 TEST(Commands, ClassifyPath) {
   testing::TempDir dir;
   EXPECT_EQ(ClassifyPath("a.C3D"), FileKind::kMarkers);

@@ -70,6 +70,46 @@ int main(int argc, char** argv) {
   convert_cmd->add_flag("--force", convert.force, "replace an existing output");
   convert_cmd->callback([&] { status = meshsteer::RunConvert(convert, std::cout); });
 
+  meshsteer::EvalOptions eval;
+  CLI::App* eval_cmd = app.add_subcommand(
+      "eval", "compare a predicted mesh sequence with the truth (RMS%, KG%, max%, edge%, "
+              "jitter), or run a held-out evaluation of the baselines");
+  eval_cmd->add_option("--truth", eval.truth, "ground-truth mesh sequence");
+  eval_cmd->add_option("--pred", eval.pred, "predicted mesh sequence");
+  eval_cmd->add_option("--rest", eval.rest, "rest mesh giving the normaliser d");
+  eval_cmd->add_flag("--per-frame", eval.per_frame, "also print a per-frame table");
+  eval_cmd->add_flag("--json", eval.json, "print JSON instead of a table");
+  eval_cmd->add_flag("--heldout", eval.heldout, "held-out evaluation on --mesh");
+  eval_cmd->add_option("--mesh", eval.mesh, "mesh sequence for --heldout");
+  eval_cmd->add_option("--protocol", eval.protocol, "loo or blockK (e.g. block6)")
+      ->capture_default_str();
+  eval_cmd->add_option("--frames", eval.frames, "frame range A-B, 1-based (e.g. 1-24)");
+  eval_cmd->add_option("--num-markers", eval.num_markers,
+                       "markers by farthest-point sampling of the rest mesh")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  eval_cmd->add_option("--marker-vertices", eval.marker_vertices, "explicit marker vertices (0-based)")
+      ->delimiter(',');
+  eval_cmd->add_option("--noise", eval.noise_percent,
+                       "marker noise sigma per coordinate, % of the bounding-box diagonal")
+      ->check(CLI::NonNegativeNumber);
+  eval_cmd->add_option("--seed", eval.seed, "noise seed")->capture_default_str();
+  eval_cmd->callback([&] { status = meshsteer::RunEval(eval, std::cout); });
+
+  meshsteer::SynthOptions synth;
+  CLI::App* synth_cmd = app.add_subcommand(
+      "synth", "generate a synthetic scene with exact ground truth: creature mesh animation, "
+               "markers, camera rig, rendered marker or board videos");
+  synth_cmd->add_flag("--list", synth.list, "list the presets");
+  synth_cmd->add_option("--preset", synth.preset, "preset name (see --list)");
+  synth_cmd->add_option("--scene", synth.scene_file, "scene file (YAML or JSON)");
+  synth_cmd->add_option("-o,--output", synth.output_dir, "output scene folder");
+  synth_cmd->add_option_function<std::uint64_t>(
+      "--seed", [&synth](const std::uint64_t& s) { synth.seed = s; }, "random seed");
+  synth_cmd->add_option("--frames", synth.frames, "number of frames")->check(CLI::PositiveNumber);
+  synth_cmd->add_flag("--force", synth.force, "replace a previous scene folder");
+  synth_cmd->callback([&] { status = meshsteer::RunSynth(synth, std::cout); });
+
   meshsteer::DemoOptions demo;
   CLI::App* demo_cmd =
       app.add_subcommand("demo", "run meshsteer end to end on built-in data (no input needed)");
@@ -88,8 +128,6 @@ int main(int argc, char** argv) {
       {"markers-from-mesh", "virtual markers at mesh vertices"},
       {"run", "videos to mesh animation in one command"},
       {"live", "steer a mesh live from cameras"},
-      {"synth", "generate a synthetic scene (creatures, cameras, marker videos)"},
-      {"eval", "compare mesh sequences, held-out evaluation"},
   };
   for (const auto& [name, what] : planned) {
     CLI::App* cmd = app.add_subcommand(name, what + " (not available yet)");
