@@ -17,24 +17,6 @@
 namespace meshsteer {
 namespace {
 
-template <typename Fn>
-std::string InputErrorMessage(Fn&& fn) {
-  try {
-    fn();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return "";
-}
-
-#define EXPECT_INPUT_ERROR(statement, substring)                                \
-  do {                                                                          \
-    const std::string message_ = InputErrorMessage([&] { (void)(statement); }); \
-    EXPECT_NE(message_.find(substring), std::string::npos)                      \
-        << "message: '" << message_ << "' lacks '" << (substring) << "'";       \
-  } while (0)
-
 // Root -> a (along x, length 2, dof rx ry rz) -> b (along z, length 1, local axes turned 90 deg
 // about z, dof rx). ":units length 0.0254" makes one unit one metre.
 const char kAsf[] =

@@ -14,24 +14,6 @@ namespace meshsteer {
 namespace {
 
 // The message of the InputError `fn` throws ("" and a test failure if it throws nothing).
-template <typename Fn>
-std::string InputErrorMessage(Fn&& fn) {
-  try {
-    fn();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return "";
-}
-
-#define EXPECT_INPUT_ERROR(statement, substring)                                \
-  do {                                                                          \
-    const std::string message_ = InputErrorMessage([&] { (void)(statement); }); \
-    EXPECT_NE(message_.find(substring), std::string::npos)                      \
-        << "message: '" << message_ << "' lacks '" << (substring) << "'";       \
-  } while (0)
-
 // Parse must either succeed or throw InputError, nothing else (a crash ends the test run).
 template <typename Fn>
 void ExpectSucceedsOrInputError(const std::string& label, Fn&& fn) {

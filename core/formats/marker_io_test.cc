@@ -14,24 +14,6 @@
 namespace meshsteer {
 namespace {
 
-template <typename Fn>
-std::string InputErrorMessage(Fn&& fn) {
-  try {
-    fn();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected an InputError";
-  return "";
-}
-
-#define EXPECT_INPUT_ERROR(statement, substring)                                \
-  do {                                                                          \
-    const std::string message_ = InputErrorMessage([&] { (void)(statement); }); \
-    EXPECT_NE(message_.find(substring), std::string::npos)                      \
-        << "message: '" << message_ << "' lacks '" << (substring) << "'";       \
-  } while (0)
-
 const MarkerFormat kAll[] = {MarkerFormat::kC3d,     MarkerFormat::kTrc, MarkerFormat::kCsv,
                              MarkerFormat::kVhdcCsv, MarkerFormat::kBvh, MarkerFormat::kAmc};
 

@@ -79,26 +79,6 @@ class TagDetector {
   apriltag_detector_t* td_;
 };
 
-struct ErrorStats {
-  int n = 0;
-  double max = 0, sum = 0;
-  Eigen::Vector2d signed_sum = Eigen::Vector2d::Zero();
-  void Add(const Eigen::Vector2d& e) {
-    ++n;
-    max = std::max(max, e.norm());
-    sum += e.norm();
-    signed_sum += e;
-  }
-  double mean() const { return n ? sum / n : 0.0; }
-  Eigen::Vector2d bias() const { return n ? Eigen::Vector2d(signed_sum / n) : Eigen::Vector2d::Zero(); }
-  std::string Text() const {
-    char b[160];
-    std::snprintf(b, sizeof(b), "n %d, max %.4f px, mean %.4f px, bias (%.4f, %.4f) px", n, max,
-                  mean(), bias().x(), bias().y());
-    return b;
-  }
-};
-
 RenderOptions CleanOptions() {
   RenderOptions o;
   o.tag_size_m = 0.05;
@@ -156,7 +136,7 @@ Scene RandomTagScene(const RigCamera& cam, std::mt19937* rng, int grid_x, int gr
 }
 
 struct TagComparison {
-  ErrorStats stats;
+  ::meshsteer::testing::PixelErrorStats stats;
   int visible = 0, detected_visible = 0, detected_invisible = 0;
 };
 
@@ -359,7 +339,7 @@ void SphereCentroidTest(const RenderOptions& options, const char* label, bool so
   auto renderer = Renderer::Create(options, rig);
   const Eigen::Vector3f colours[] = {{1, 0.05f, 0.05f}, {0.05f, 0.9f, 0.1f}, {0.1f, 0.2f, 1.0f},
                                      {1, 0.85f, 0.0f},  {0.95f, 0.1f, 0.9f}, {0.0f, 0.85f, 0.9f}};
-  ErrorStats raw, corrected;
+  ::meshsteer::testing::PixelErrorStats raw, corrected;
   double max_offset = 0;
   for (int cam = 0; cam < rig.num_cameras(); ++cam) {
     const RigCamera& rc = rig.cameras[static_cast<std::size_t>(cam)];
@@ -443,7 +423,7 @@ TEST(RendererTest, ChessboardCornersMatchGroundTruth) {
   spec.inner_cols = 9;
   spec.inner_rows = 6;
   spec.square_m = 0.03;
-  ErrorStats stats;
+  ::meshsteer::testing::PixelErrorStats stats;
   int found = 0, tries = 0;
   for (int cam = 0; cam < rig.num_cameras(); ++cam) {
     for (int trial = 0; trial < 3; ++trial) {
@@ -496,7 +476,7 @@ TEST(RendererTest, AprilGridCornersMatchGroundTruth) {
   spec.spacing_ratio = 0.3;
   spec.first_id = 10;
   TagDetector det(true), det0(false);
-  ErrorStats stats, stats0;
+  ::meshsteer::testing::PixelErrorStats stats, stats0;
   int tags = 0;
   for (int cam = 0; cam < rig.num_cameras(); ++cam) {
     for (int trial = 0; trial < 2; ++trial) {
@@ -552,7 +532,7 @@ TEST(RendererTest, CharucoCornersMatchGroundTruth) {
   spec.dictionary = cv::aruco::DICT_4X4_50;
   auto dict = cv::aruco::getPredefinedDictionary(spec.dictionary);
   auto cboard = cv::aruco::CharucoBoard::create(spec.squares_x, spec.squares_y, 0.04f, 0.03f, dict);
-  ErrorStats stats, direct;
+  ::meshsteer::testing::PixelErrorStats stats, direct;
   int corners_found = 0;
   for (int cam = 0; cam < rig.num_cameras(); ++cam) {
     for (int trial = 0; trial < 2; ++trial) {

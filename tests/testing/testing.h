@@ -4,10 +4,15 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
+
+#include "core/error.h"
 
 namespace meshsteer::testing {
 
@@ -48,7 +53,52 @@ struct BrokenFile {
 std::vector<BrokenFile> MakeBrokenVariants(const std::vector<std::uint8_t>& valid,
                                            int num_mutations, std::uint32_t seed);
 
+// The message of the meshsteer::InputError that `fn` throws; "" and a test failure if it
+// throws none (any other exception escapes and fails the test).
+template <typename Fn>
+std::string InputErrorMessage(Fn&& fn) {
+  try {
+    fn();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "expected an InputError";
+  return "";
+}
+
+// Statistics of 2D errors (pixels): count, max and mean length, mean vector (bias).
+struct PixelErrorStats {
+  int n = 0;
+  double max = 0, sum = 0;
+  Eigen::Vector2d signed_sum = Eigen::Vector2d::Zero();
+  void Add(const Eigen::Vector2d& e) {
+    ++n;
+    max = std::max(max, e.norm());
+    sum += e.norm();
+    signed_sum += e;
+  }
+  double mean() const { return n ? sum / n : 0.0; }
+  Eigen::Vector2d bias() const {
+    return n ? Eigen::Vector2d(signed_sum / n) : Eigen::Vector2d::Zero();
+  }
+  std::string Text() const {
+    char b[160];
+    std::snprintf(b, sizeof(b), "n %d, max %.4f px, mean %.4f px, bias (%.4f, %.4f) px", n, max,
+                  mean(), bias().x(), bias().y());
+    return b;
+  }
+};
+
 }  // namespace meshsteer::testing
+
+// Expects `statement` to throw an InputError whose message contains `substring`.
+#define EXPECT_INPUT_ERROR(statement, substring)                                          \
+  do {                                                                                    \
+    const std::string message_ =                                                          \
+        ::meshsteer::testing::InputErrorMessage([&] { (void)(statement); });              \
+    EXPECT_NE(message_.find(substring), std::string::npos)                                \
+        << "message: '" << message_ << "' lacks '" << (substring) << "'";                 \
+  } while (0)
 
 // Skips the current test with a clear message when the real-data path is absent. Assigns the
 // full path to `var`.

@@ -24,13 +24,13 @@
 namespace meshsteer::detect {
 namespace {
 
-using testing::ErrorStats;
+using ::meshsteer::testing::PixelErrorStats;
 using testing::TagTruths;
 using testing::View;
 
 struct Comparison {
-  ErrorStats stats;          // every detected visible tag
-  ErrorStats refined_stats;  // tags whose refinement succeeded
+  ::meshsteer::testing::PixelErrorStats stats;          // every detected visible tag
+  ::meshsteer::testing::PixelErrorStats refined_stats;  // tags whose refinement succeeded
   int visible = 0, detected_visible = 0, detected_invisible = 0, refine_failed = 0;
   std::string Text() const {
     return stats.Text() + " (refined tags only: " + refined_stats.Text() + "); visible " + std::to_string(visible) + ", detected " +
@@ -285,7 +285,7 @@ std::vector<Expected> ReadExpected(const std::filesystem::path& path) {
 
 // Matches each expected tag to the detection of its id with the nearest centre.
 void CompareExpected(const std::vector<Expected>& expected, const TagDetectionResult& result,
-                     ErrorStats* stats, int* matched) {
+                     ::meshsteer::testing::PixelErrorStats* stats, int* matched) {
   for (const Expected& e : expected) {
     const Eigen::Vector2d centre = 0.25 * (e.corners[0] + e.corners[1] + e.corners[2] + e.corners[3]) -
                                    Eigen::Vector2d(0.5, 0.5);
@@ -323,7 +323,7 @@ TEST(AprilTagDetectorTest, RealTestImagesMatchExpectedDetections) {
     ASSERT_FALSE(img.empty());
     ASSERT_FALSE(expected.empty());
     const ImageView view{img.cols, img.rows, 1, img.step[0], img.data};
-    ErrorStats s_plain, s_edges, s_edges2, s_ap;
+    ::meshsteer::testing::PixelErrorStats s_plain, s_edges, s_edges2, s_ap;
     int m_plain = 0, m_edges = 0, m_edges2 = 0, m_ap = 0;
     const TagDetectionResult r_plain = plain->Detect(view);
     const TagDetectionResult r_edges = edges->Detect(view);

@@ -15,7 +15,7 @@
 namespace meshsteer::detect {
 namespace {
 
-using testing::ErrorStats;
+using ::meshsteer::testing::PixelErrorStats;
 using testing::View;
 
 struct Colour {
@@ -39,7 +39,7 @@ ColourMarkerDetectorOptions Options() {
 }
 
 struct SphereReport {
-  ErrorStats camera, plain, binary;
+  ::meshsteer::testing::PixelErrorStats camera, plain, binary;
   int visible = 0, found = 0, false_positives = 0;
   double max_offset = 0;
 };

@@ -14,6 +14,7 @@
 
 #include "samples/render/renderer.h"
 #include "samples/render/test_scenes.h"
+#include "tests/testing/testing.h"
 #include "vision/detect/image_view.h"
 
 namespace meshsteer::detect::testing {
@@ -23,26 +24,6 @@ inline ImageView View(const render::Image8& img) {
                    static_cast<std::size_t>(img.width) * static_cast<std::size_t>(img.channels),
                    img.data.data()};
 }
-
-struct ErrorStats {
-  int n = 0;
-  double max = 0, sum = 0;
-  Eigen::Vector2d signed_sum = Eigen::Vector2d::Zero();
-  void Add(const Eigen::Vector2d& e) {
-    ++n;
-    max = std::max(max, e.norm());
-    sum += e.norm();
-    signed_sum += e;
-  }
-  double mean() const { return n ? sum / n : 0.0; }
-  Eigen::Vector2d bias() const { return n ? Eigen::Vector2d(signed_sum / n) : Eigen::Vector2d::Zero(); }
-  std::string Text() const {
-    char b[160];
-    std::snprintf(b, sizeof(b), "n %d, max %.4f px, mean %.4f px, bias (%.4f, %.4f) px", n, max,
-                  mean(), bias().x(), bias().y());
-    return b;
-  }
-};
 
 inline render::SceneMarker TagMarker(int id, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                                      const Eigen::Vector3d& t) {
