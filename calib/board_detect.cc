@@ -21,15 +21,9 @@
 namespace meshsteer::calib {
 namespace {
 
-cv::Mat WrapImage(const GrayImageView& v) {
-  if (v.data == nullptr || v.width <= 0 || v.height <= 0 || v.stride_bytes < v.width) {
-    std::ostringstream s;
-    s << "invalid grey image view (" << v.width << " x " << v.height << ", stride "
-      << v.stride_bytes << (v.data ? "" : ", no data") << ")";
-    ThrowInputError("image", "", s.str());
-  }
-  return cv::Mat(v.height, v.width, CV_8UC1, const_cast<std::uint8_t*>(v.data),
-                 static_cast<std::size_t>(v.stride_bytes));
+cv::Mat WrapImage(const ImageView& v) {
+  CheckImageOrThrow(v, "board detector", 1u << 1);  // grey images only
+  return cv::Mat(v.height, v.width, CV_8UC1, const_cast<std::uint8_t*>(v.data), v.stride_bytes);
 }
 
 // Sorts by id and keeps only ids seen once.
@@ -66,7 +60,7 @@ class ChessboardDetector : public BoardDetector {
   ChessboardDetector(const Board& board, const DetectOptions& options)
       : BoardDetector(board, options) {}
 
-  BoardDetection Detect(const GrayImageView& view) override {
+  BoardDetection Detect(const ImageView& view) override {
     const cv::Mat image = WrapImage(view);
     const cv::Size pattern(board_.cols, board_.rows);
     std::vector<cv::Point2f> corners;
@@ -125,7 +119,7 @@ class CharucoDetector : public BoardDetector {
     params_->cornerRefinementMethod = cv::aruco::CORNER_REFINE_NONE;
   }
 
-  BoardDetection Detect(const GrayImageView& view) override {
+  BoardDetection Detect(const ImageView& view) override {
     const cv::Mat image = WrapImage(view);
     std::vector<std::vector<cv::Point2f>> marker_corners, rejected;
     std::vector<int> marker_ids;
@@ -233,9 +227,10 @@ class AprilGridDetector : public BoardDetector {
     destroy_(family_);
   }
 
-  BoardDetection Detect(const GrayImageView& view) override {
+  BoardDetection Detect(const ImageView& view) override {
     WrapImage(view);  // validates
-    image_u8_t im{view.width, view.height, view.stride_bytes, const_cast<std::uint8_t*>(view.data)};
+    image_u8_t im{view.width, view.height, static_cast<int32_t>(view.stride_bytes),
+                  const_cast<std::uint8_t*>(view.data)};
     zarray_t* detections = apriltag_detector_detect(detector_, &im);
     std::vector<std::pair<int, Eigen::Vector2d>> points;
     const int n_tags = board_.tag_rows * board_.tag_cols;
@@ -303,7 +298,7 @@ BoardDetection DetectBoardInFile(BoardDetector& detector, const std::string& pat
     ThrowInputError(path, "", "cannot read image (" + std::string(e.msg) + ")");
   }
   if (gray.empty()) ThrowInputError(path, "", "cannot read image (missing or not an image)");
-  GrayImageView v{gray.cols, gray.rows, static_cast<int>(gray.step[0]), gray.data};
+  ImageView v{gray.cols, gray.rows, 1, gray.step[0], gray.data};
   return detector.Detect(v);
 }
 

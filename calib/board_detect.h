@@ -12,16 +12,9 @@
 #include <vector>
 
 #include "calib/board.h"
+#include "core/image_view.h"
 
 namespace meshsteer::calib {
-
-// A view of an 8-bit grey image owned by someone else. Row y starts at data + y * stride_bytes.
-struct GrayImageView {
-  int width = 0;
-  int height = 0;
-  int stride_bytes = 0;
-  const std::uint8_t* data = nullptr;
-};
 
 struct DetectOptions {
   // Chessboard: OpenCV's findChessboardCorners + cornerSubPix (classic, what OpenCV's samples
@@ -62,7 +55,7 @@ class BoardDetector {
 
   // Empty if the board is not found (or fewer than min_points). InputError if the image view is
   // invalid (null data, non-positive size, stride < width).
-  virtual BoardDetection Detect(const GrayImageView& image) = 0;
+  virtual BoardDetection Detect(const ImageView& image) = 0;
 
   const Board& board() const { return board_; }
   const DetectOptions& options() const { return options_; }

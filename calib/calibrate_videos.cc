@@ -72,7 +72,7 @@ CameraDetections DetectOne(const DetectInputsOptions& o, const Board& board, con
                           " differs from the first frame's");
     }
     ++cd.num_frames_searched;
-    GrayImageView v{gray.cols, gray.rows, static_cast<int>(gray.step[0]), gray.data};
+    ImageView v{gray.cols, gray.rows, 1, gray.step[0], gray.data};
     BoardDetection d = detector->Detect(v);
     if (!d.empty()) cd.views.push_back({k, std::move(d)});
     if (o.progress) {

@@ -19,6 +19,22 @@ Eigen::MatrixXd ReadMatrix(const std::string& path, int index, const cv::FileNod
   const std::string where = "camera " + std::to_string(index) + ", field '" + field + "'";
   const cv::FileNode f = node[field];
   if (f.empty()) ThrowInputError(path, where, "missing");
+  if (f.isMap()) {
+    // An !!opencv-matrix: check its declared size against the data before OpenCV allocates it
+    // (a corrupt "rows: 99999999" must not become a huge allocation).
+    const cv::FileNode r = f["rows"], c = f["cols"], data = f["data"];
+    if (!r.isInt() || !c.isInt() || !data.isSeq()) {
+      ThrowInputError(path, where, "not an opencv-matrix (rows, cols, data)");
+    }
+    const long declared = static_cast<long>(static_cast<int>(r)) * static_cast<int>(c);
+    if (static_cast<int>(r) <= 0 || static_cast<int>(c) <= 0 || declared != rows * cols ||
+        data.size() != static_cast<std::size_t>(rows * cols)) {
+      std::ostringstream s;
+      s << "expected " << rows << " x " << cols << " values, found " << static_cast<int>(r)
+        << " x " << static_cast<int>(c) << " with " << data.size() << " values";
+      ThrowInputError(path, where, s.str());
+    }
+  }
   cv::Mat m;
   try {
     f >> m;

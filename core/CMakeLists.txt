@@ -4,6 +4,7 @@ meshsteer_add_library(meshsteer_core
     atomic_file.cc
     camera.cc
     error.cc
+    image_view.cc
     marker_trajectories.cc
   DEPS Eigen3::Eigen)
 

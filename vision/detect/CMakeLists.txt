@@ -6,7 +6,6 @@ meshsteer_add_library(meshsteer_detect
     apriltag_detector.cc
     colour_marker_detector.cc
     edge_refine.cc
-    image_view.cc
   DEPS meshsteer_core
   PRIVATE_DEPS apriltag::apriltag opencv_core opencv_imgproc)
 

@@ -33,7 +33,7 @@
 #include "core/camera.h"
 #include "core/observations.h"
 #include "vision/detect/edge_refine.h"
-#include "vision/detect/image_view.h"
+#include "core/image_view.h"
 
 namespace meshsteer::detect {
 

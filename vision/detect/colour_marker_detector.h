@@ -25,7 +25,7 @@
 
 #include "core/camera.h"
 #include "core/observations.h"
-#include "vision/detect/image_view.h"
+#include "core/image_view.h"
 
 namespace meshsteer::detect {
 

@@ -15,7 +15,7 @@
 #include "samples/render/renderer.h"
 #include "samples/render/test_scenes.h"
 #include "tests/testing/testing.h"
-#include "vision/detect/image_view.h"
+#include "core/image_view.h"
 
 namespace meshsteer::detect::testing {
 

@@ -1,8 +1,8 @@
-#include "vision/detect/image_view.h"
+#include "core/image_view.h"
 
 #include "core/error.h"
 
-namespace meshsteer::detect {
+namespace meshsteer {
 
 std::string ImageView::Check() const {
   if (data == nullptr) return "no pixel data (empty image)";
@@ -20,12 +20,12 @@ std::string ImageView::Check() const {
   return "";
 }
 
-void CheckImageOrThrow(const ImageView& image, const char* detector, unsigned allowed_channel_mask) {
+void CheckImageOrThrow(const ImageView& image, const char* who, unsigned allowed_channel_mask) {
   std::string problem = image.Check();
   if (problem.empty() && !(allowed_channel_mask & (1u << image.channels))) {
     problem = std::to_string(image.channels) + "-channel images are not supported here";
   }
-  if (!problem.empty()) ThrowInputError(detector, "image", problem);
+  if (!problem.empty()) ThrowInputError(who, "image", problem);
 }
 
-}  // namespace meshsteer::detect
+}  // namespace meshsteer
