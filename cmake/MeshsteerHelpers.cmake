@@ -62,6 +62,11 @@ function(meshsteer_add_fuzzer name)
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   _meshsteer_common(${name})
+  # `cmake --build DIR --target meshsteer_fuzzers` builds the fuzzers and only what they link.
+  if(NOT TARGET meshsteer_fuzzers)
+    add_custom_target(meshsteer_fuzzers)
+  endif()
+  add_dependencies(meshsteer_fuzzers ${name})
 endfunction()
 
 function(meshsteer_add_benchmark name)
