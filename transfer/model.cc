@@ -505,12 +505,12 @@ class Writer {
   }
   void Doubles(const std::vector<double>& v) {
     I(static_cast<std::int64_t>(v.size()));
-    out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+    if (!v.empty()) out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
   }
   void Mat(const Eigen::MatrixXd& m) {
     I(m.rows());
     I(m.cols());
-    out_.append(reinterpret_cast<const char*>(m.data()), m.size() * sizeof(double));
+    if (m.size() > 0) out_.append(reinterpret_cast<const char*>(m.data()), m.size() * sizeof(double));
   }
   void Vec(const Eigen::VectorXd& v) { Mat(v); }
   std::string& bytes() { return out_; }
@@ -555,7 +555,7 @@ class Reader {
   std::vector<double> Doubles() {
     const int n = Count(8);
     std::vector<double> v(n);
-    std::memcpy(v.data(), data_ + pos_, n * sizeof(double));
+    if (n > 0) std::memcpy(v.data(), data_ + pos_, n * sizeof(double));  // empty: data() may be null
     pos_ += n * sizeof(double);
     return v;
   }
@@ -564,7 +564,7 @@ class Reader {
     if (r < 0 || c < 0 || (r > 0 && static_cast<std::uint64_t>(c) > (size_ - pos_) / 8 / r))
       Fail("implausible matrix size " + std::to_string(r) + " x " + std::to_string(c));
     Eigen::MatrixXd m(r, c);
-    std::memcpy(m.data(), data_ + pos_, m.size() * sizeof(double));
+    if (m.size() > 0) std::memcpy(m.data(), data_ + pos_, m.size() * sizeof(double));
     pos_ += m.size() * sizeof(double);
     return m;
   }
