@@ -17,5 +17,7 @@ meshsteer_add_library(meshsteer_calib
 
 meshsteer_add_test(calib_rig_io_test SRCS rig_io_test.cc DEPS meshsteer_calib)
 meshsteer_add_test(calib_board_test SRCS board_test.cc DEPS meshsteer_calib)
+# Label "slow": about 2 min in Release and over 10 min under ASan (bundle adjustments on
+# thousands of synthetic views); the sanitizer run skips it (`.ci/setup sanitize`).
 meshsteer_add_test(calib_calibrate_test SRCS calibrate_test.cc
-                   DEPS meshsteer_calib opencv_core opencv_calib3d)
+                   DEPS meshsteer_calib opencv_core opencv_calib3d LABELS slow)
