@@ -31,6 +31,9 @@ namespace {
 
 using testing::MakeCamera;
 using testing::MakeRigCamera;
+using testing::RandomTagScene;
+using testing::TagMarker;
+using testing::TestCameras;
 
 struct Detection {
   int id;
@@ -92,49 +95,6 @@ std::map<std::string, std::vector<const PointTruth*>> ByTarget(const std::vector
   return m;
 }
 
-SceneMarker TagMarker(int id, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
-                      const Eigen::Vector3d& t) {
-  SceneMarker m;
-  m.name = "tag" + std::to_string(id);
-  m.style = MarkerStyle::kAprilTag;
-  m.tag_id = id;
-  m.position_in_world_m = p;
-  m.normal_in_world = n;
-  m.tangent_in_world = t;
-  return m;
-}
-
-// Tags floating in front of the camera at random tilts, in a grid over the image.
-Scene RandomTagScene(const RigCamera& cam, std::mt19937* rng, int grid_x, int grid_y,
-                     double dmin, double dmax, double max_tilt_rad) {
-  Scene scene;
-  std::uniform_real_distribution<double> u(0, 1);
-  const Eigen::Matrix3d world_from_cam = cam.cam_from_world.rotation.toRotationMatrix().transpose();
-  const Eigen::Vector3d eye = -(world_from_cam * cam.cam_from_world.translation);
-  const Camera& c = cam.camera;
-  int id = 0;
-  for (int gy = 0; gy < grid_y; ++gy) {
-    for (int gx = 0; gx < grid_x; ++gx) {
-      const double px = (gx + 0.2 + 0.6 * u(*rng)) / grid_x * c.width_px();
-      const double py = (gy + 0.2 + 0.6 * u(*rng)) / grid_y * c.height_px();
-      const auto ray = c.Unproject(Eigen::Vector2d(px, py));
-      if (!ray) continue;
-      const double depth = dmin + (dmax - dmin) * u(*rng);
-      const Eigen::Vector3d p = eye + world_from_cam * (*ray * depth);
-      // Normal towards the camera, tilted.
-      Eigen::Vector3d to_cam = (eye - p).normalized();
-      const Eigen::Vector3d axis = to_cam.unitOrthogonal();
-      const double tilt = max_tilt_rad * u(*rng);
-      const Eigen::Vector3d n =
-          Eigen::AngleAxisd(tilt, Eigen::AngleAxisd(2 * M_PI * u(*rng), to_cam) * axis) * to_cam;
-      const Eigen::Vector3d t = Eigen::AngleAxisd(2 * M_PI * u(*rng), n) * n.unitOrthogonal();
-      scene.markers.push_back(TagMarker(id, p, n, t));
-      id += 3;
-    }
-  }
-  return scene;
-}
-
 struct TagComparison {
   ::meshsteer::testing::PixelErrorStats stats;
   int visible = 0, detected_visible = 0, detected_invisible = 0;
@@ -161,17 +121,6 @@ void CompareTags(const std::vector<PointTruth>& truth, const std::vector<Detecti
       out->stats.Add(det - pts[static_cast<std::size_t>(c + 1)]->pixel);
     }
   }
-}
-
-std::vector<RigCamera> TestCameras() {
-  const Eigen::Vector3d eye(0.0, 1.2, 2.0), target(0.0, 1.0, 0.0);
-  return {
-      MakeRigCamera("pinhole", MakeCamera(1280, 720, 900), eye, target),
-      MakeRigCamera("barrel", MakeCamera(1280, 720, 850, -0.28, 0.09, 0.0008, -0.0006, -0.01, 7, -5),
-                    eye, target),
-      MakeRigCamera("pincushion", MakeCamera(1280, 720, 1000, 0.12, -0.03, -0.0005, 0.0004), eye,
-                    target),
-  };
 }
 
 TEST(RendererTest, Tag36h11CellsMatchApriltagToImage) {
@@ -316,6 +265,72 @@ bool BlobCentroid(const Image8& img, const Eigen::Vector3f& rgb, const Eigen::Ve
   return true;
 }
 
+// Centroid of a sphere's silhouette whatever its shading, by unmixing: a pixel is
+// a * (sphere colour at some shade) + (1 - a) * background; the sphere's chroma-to-grey ratio
+// q does not depend on the shade, so a = 1 - (q g - s) / (q g_bg - s_bg) (g: grey mean,
+// s: chroma along the sphere's colour). q from the pixels of > 80 % of the peak score, the
+// background (g_bg, s_bg) the median over a ring of 1.4-1.8 silhouette radii around `around`,
+// weights summed over the disk of 1.25 radii (symmetric about `around`: no bias from it).
+bool UnmixedCentroid(const Image8& img, const Eigen::Vector3f& rgb, const Eigen::Vector2d& around,
+                     int radius_px, Eigen::Vector2d* centroid) {
+  Eigen::Vector3d dir(rgb[2], rgb[1], rgb[0]);  // BGR
+  dir -= Eigen::Vector3d::Constant(dir.mean());
+  dir.normalize();
+  const int cx = static_cast<int>(std::lround(around.x())), cy = static_cast<int>(std::lround(around.y()));
+  const int x0 = std::max(0, cx - radius_px), x1 = std::min(img.width - 1, cx + radius_px);
+  const int y0 = std::max(0, cy - radius_px), y1 = std::min(img.height - 1, cy + radius_px);
+  auto grey = [&](int x, int y) { return (img.at(x, y, 0) + img.at(x, y, 1) + img.at(x, y, 2)) / 3.0; };
+  auto score = [&](int x, int y) {
+    Eigen::Vector3d c(img.at(x, y, 0), img.at(x, y, 1), img.at(x, y, 2));
+    c -= Eigen::Vector3d::Constant(c.mean());
+    return c.dot(dir);
+  };
+  double max_score = 0;
+  for (int y = y0; y <= y1; ++y) for (int x = x0; x <= x1; ++x) max_score = std::max(max_score, score(x, y));
+  if (max_score < 40) return false;
+  std::vector<double> ratios;
+  int half = 0;
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      const double v = score(x, y);
+      half += v > 0.5 * max_score;
+      if (v > 0.8 * max_score && grey(x, y) > 4) ratios.push_back(v / grey(x, y));
+    }
+  }
+  if (ratios.size() < 3) return false;
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  const double q = median(ratios);
+  const double r = std::sqrt(half / M_PI);
+  std::vector<double> ring_g, ring_s;
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      const double d = (Eigen::Vector2d(x, y) - around).norm();
+      if (d < 1.4 * r || d > 1.8 * r) continue;
+      ring_g.push_back(grey(x, y));
+      ring_s.push_back(score(x, y));
+    }
+  }
+  if (ring_g.size() < 8) return false;
+  const double denom = q * median(ring_g) - median(ring_s);
+  if (denom < 20) return false;
+  double sw = 0;
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      if ((Eigen::Vector2d(x, y) - around).norm() > 1.25 * r) continue;
+      const double w = std::clamp(1.0 - (q * grey(x, y) - score(x, y)) / denom, 0.0, 1.0);
+      sw += w;
+      sum += w * Eigen::Vector2d(x, y);
+    }
+  }
+  if (sw < 5) return false;
+  *centroid = sum / sw;
+  return true;
+}
+
 // The silhouette of a sphere is an ellipse whose centre is displaced outwards from the
 // projected centre: along the radial direction the ellipse spans tan(theta -+ alpha).
 Eigen::Vector2d PerspectiveOffsetPx(const Camera& cam, const Eigen::Vector3d& c, double radius) {
@@ -331,41 +346,27 @@ Eigen::Vector2d PerspectiveOffsetPx(const Camera& cam, const Eigen::Vector3d& c,
 }
 
 void SphereCentroidTest(const RenderOptions& options, const char* label, bool soft,
-                        double threshold_frac, double tolerance_px) {
+                        double threshold_frac, double tolerance_px, bool unmixed = false) {
   std::mt19937 rng(meshsteer::testing::TestSeed() + 2);
-  std::uniform_real_distribution<double> u(0, 1);
   CameraRig rig;
   rig.cameras = TestCameras();
   auto renderer = Renderer::Create(options, rig);
-  const Eigen::Vector3f colours[] = {{1, 0.05f, 0.05f}, {0.05f, 0.9f, 0.1f}, {0.1f, 0.2f, 1.0f},
-                                     {1, 0.85f, 0.0f},  {0.95f, 0.1f, 0.9f}, {0.0f, 0.85f, 0.9f}};
   ::meshsteer::testing::PixelErrorStats raw, corrected;
   double max_offset = 0;
   for (int cam = 0; cam < rig.num_cameras(); ++cam) {
     const RigCamera& rc = rig.cameras[static_cast<std::size_t>(cam)];
-    const Eigen::Matrix3d world_from_cam = rc.cam_from_world.rotation.toRotationMatrix().transpose();
-    const Eigen::Vector3d eye = -(world_from_cam * rc.cam_from_world.translation);
-    Scene scene;
-    for (int k = 0; k < 12; ++k) {
-      const double px = (k % 4 + 0.25 + 0.5 * u(rng)) / 4 * rc.camera.width_px();
-      const double py = (k / 4 + 0.25 + 0.5 * u(rng)) / 3 * rc.camera.height_px();
-      const Eigen::Vector3d ray = *rc.camera.Unproject(Eigen::Vector2d(px, py));
-      const Eigen::Vector3d centre = eye + world_from_cam * (ray * (1.0 + 1.5 * u(rng)));
-      SceneMarker m;
-      m.name = "s" + std::to_string(k);
-      m.style = MarkerStyle::kSphere;
-      m.colour_rgb = colours[k % 6];
-      m.normal_in_world = Eigen::Vector3d::UnitY();
-      m.position_in_world_m = centre - Eigen::Vector3d::UnitY() * options.sphere_radius_m;
-      scene.markers.push_back(m);
-    }
+    const Scene scene = testing::RandomSphereScene(rc, &rng, options.sphere_radius_m, 0.5);
     const RenderedFrame frame = renderer->Render(cam, scene, 0);
     for (std::size_t k = 0; k < scene.markers.size(); ++k) {
       const PointTruth& t = frame.truth[k];
       ASSERT_EQ(t.target, scene.markers[k].name);
       if (!t.visible) continue;
       Eigen::Vector2d c;
-      ASSERT_TRUE(BlobCentroid(frame.image, scene.markers[k].colour_rgb, t.pixel, 25, threshold_frac, soft, &c));
+      if (unmixed) {
+        ASSERT_TRUE(UnmixedCentroid(frame.image, scene.markers[k].colour_rgb, t.pixel, 25, &c));
+      } else {
+        ASSERT_TRUE(BlobCentroid(frame.image, scene.markers[k].colour_rgb, t.pixel, 25, threshold_frac, soft, &c));
+      }
       const Eigen::Vector3d xc = rc.cam_from_world * t.point_in_world_m;
       const Eigen::Vector2d off = PerspectiveOffsetPx(rc.camera, xc, options.sphere_radius_m);
       max_offset = std::max(max_offset, off.norm());
@@ -382,9 +383,13 @@ void SphereCentroidTest(const RenderOptions& options, const char* label, bool so
 TEST(RendererTest, SphereCentroidsMatchProjectedCentres) {
   RenderOptions o = CleanOptions();
   o.sphere_radius_m = 0.015;
-  // Directional light makes the lit side of the blob stronger: the centroid moves towards the
-  // light (a real effect that detectors share). Reported with a loose bound.
+  // Directional light makes the lit side of the blob stronger: a centroid of score weights
+  // or of a score threshold moves towards the light (the detector's former bias). Reported
+  // with a loose bound.
   SphereCentroidTest(o, "default light, binary 15% threshold", false, 0.15, 0.5);
+  // Unmixed coverage does not depend on the shading: the silhouette of the shaded sphere is
+  // where the truth says (so the renderer's shading and silhouette agree with its truth).
+  SphereCentroidTest(o, "default light, unmixed coverage", false, 0.0, 0.2, true);
   // Without directional light the shading is symmetric about the view ray.
   o.ambient = 1.0;
   o.diffuse = 0.0;

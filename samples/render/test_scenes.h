@@ -3,8 +3,11 @@
 #define MESHSTEER_SAMPLES_RENDER_TEST_SCENES_H_
 
 #include <Eigen/Geometry>
+#include <array>
 #include <cmath>
+#include <random>
 #include <string>
+#include <vector>
 
 #include "core/camera_rig.h"
 #include "samples/render/scene.h"
@@ -87,6 +90,111 @@ inline SceneMesh MakeBox(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
     m.triangles.col(2 * f + 1) << faces[f][0], faces[f][2], faces[f][3];
   }
   return m;
+}
+
+// The world position of a camera's centre.
+inline Eigen::Vector3d EyeOf(const RigCamera& cam) {
+  const Eigen::Matrix3d world_from_cam = cam.cam_from_world.rotation.toRotationMatrix().transpose();
+  return -(world_from_cam * cam.cam_from_world.translation);
+}
+
+// The cameras of the render and detect tests: an ideal pinhole, strong barrel and mild
+// pincushion distortion, 1280 x 720, all at the same pose.
+inline std::vector<RigCamera> TestCameras() {
+  const Eigen::Vector3d eye(0.0, 1.2, 2.0), target(0.0, 1.0, 0.0);
+  return {
+      MakeRigCamera("pinhole", MakeCamera(1280, 720, 900), eye, target),
+      MakeRigCamera("barrel", MakeCamera(1280, 720, 850, -0.28, 0.09, 0.0008, -0.0006, -0.01, 7, -5),
+                    eye, target),
+      MakeRigCamera("pincushion", MakeCamera(1280, 720, 1000, 0.12, -0.03, -0.0005, 0.0004), eye,
+                    target),
+  };
+}
+
+// An AprilTag marker named "tag<id>" at p (world, metres), normal n, tangent t (unit vectors).
+inline SceneMarker TagMarker(int id, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
+                             const Eigen::Vector3d& t) {
+  SceneMarker m;
+  m.name = "tag" + std::to_string(id);
+  m.style = MarkerStyle::kAprilTag;
+  m.tag_id = id;
+  m.position_in_world_m = p;
+  m.normal_in_world = n;
+  m.tangent_in_world = t;
+  return m;
+}
+
+// Tags floating in front of the camera, one per cell of a grid_x x grid_y grid over the image
+// (at a random point of the cell's middle 60 %), at random depths in [dmin_m, dmax_m] along the
+// pixel's ray, tilted by up to max_tilt_rad from facing the camera, randomly rotated in plane;
+// ids first_id, first_id + 3, ...
+inline Scene RandomTagScene(const RigCamera& cam, std::mt19937* rng, int grid_x, int grid_y,
+                            double dmin_m, double dmax_m, double max_tilt_rad, int first_id = 0) {
+  Scene scene;
+  std::uniform_real_distribution<double> u(0, 1);
+  const Eigen::Matrix3d world_from_cam = cam.cam_from_world.rotation.toRotationMatrix().transpose();
+  const Eigen::Vector3d eye = EyeOf(cam);
+  const Camera& c = cam.camera;
+  int id = first_id;
+  for (int gy = 0; gy < grid_y; ++gy) {
+    for (int gx = 0; gx < grid_x; ++gx) {
+      const double px = (gx + 0.2 + 0.6 * u(*rng)) / grid_x * c.width_px();
+      const double py = (gy + 0.2 + 0.6 * u(*rng)) / grid_y * c.height_px();
+      const auto ray = c.Unproject(Eigen::Vector2d(px, py));
+      if (!ray) continue;
+      const double depth = dmin_m + (dmax_m - dmin_m) * u(*rng);
+      const Eigen::Vector3d p = eye + world_from_cam * (*ray * depth);
+      // Normal towards the camera, tilted about a random axis.
+      const Eigen::Vector3d to_cam = (eye - p).normalized();
+      const Eigen::Vector3d axis = to_cam.unitOrthogonal();
+      const double tilt = max_tilt_rad * u(*rng);
+      const Eigen::Vector3d n =
+          Eigen::AngleAxisd(tilt, Eigen::AngleAxisd(2 * M_PI * u(*rng), to_cam) * axis) * to_cam;
+      const Eigen::Vector3d t = Eigen::AngleAxisd(2 * M_PI * u(*rng), n) * n.unitOrthogonal();
+      scene.markers.push_back(TagMarker(id, p, n, t));
+      id += 3;
+    }
+  }
+  return scene;
+}
+
+// The sphere colours of the tests (RGB in [0, 1]) and their hues in degrees.
+inline const std::array<Eigen::Vector3f, 6>& SphereColours() {
+  static const std::array<Eigen::Vector3f, 6> colours = {
+      Eigen::Vector3f(1, 0.05f, 0.05f), Eigen::Vector3f(0.05f, 0.9f, 0.1f),
+      Eigen::Vector3f(0.1f, 0.2f, 1.0f), Eigen::Vector3f(1, 0.85f, 0.0f),
+      Eigen::Vector3f(0.95f, 0.1f, 0.9f), Eigen::Vector3f(0.0f, 0.85f, 0.9f)};
+  return colours;
+}
+inline const std::array<double, 6>& SphereHuesDeg() {
+  static const std::array<double, 6> hues = {0, 124, 233, 51, 304, 183};
+  return hues;
+}
+
+// 12 spheres "s0".."s11" (colour k % 6 of SphereColours) over a 4 x 3 grid of the image (at a
+// random point of the cell's middle `spread` fraction), centres at 1-2.5 m along the pixel's
+// ray; each sphere sits on its marker point (centre = position + radius_m * up).
+inline Scene RandomSphereScene(const RigCamera& cam, std::mt19937* rng, double radius_m,
+                               double spread = 0.7) {
+  std::uniform_real_distribution<double> u(0, 1);
+  const Eigen::Matrix3d world_from_cam = cam.cam_from_world.rotation.toRotationMatrix().transpose();
+  const Eigen::Vector3d eye = EyeOf(cam);
+  const double lo = 0.5 * (1.0 - spread);
+  Scene scene;
+  for (int k = 0; k < 12; ++k) {
+    const double px = (k % 4 + lo + spread * u(*rng)) / 4 * cam.camera.width_px();
+    const double py = (k / 4 + lo + spread * u(*rng)) / 3 * cam.camera.height_px();
+    const Eigen::Vector3d ray = *cam.camera.Unproject(Eigen::Vector2d(px, py));
+    const Eigen::Vector3d centre = eye + world_from_cam * (ray * (1.0 + 1.5 * u(*rng)));
+    SceneMarker m;
+    m.name = "s" + std::to_string(k);
+    m.style = MarkerStyle::kSphere;
+    m.colour_rgb = SphereColours()[static_cast<std::size_t>(k % 6)];
+    m.normal_in_world = Eigen::Vector3d::UnitY();
+    m.position_in_world_m = centre - Eigen::Vector3d::UnitY() * radius_m;
+    scene.markers.push_back(m);
+  }
+  return scene;
 }
 
 }  // namespace meshsteer::render::testing

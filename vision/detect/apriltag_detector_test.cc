@@ -153,8 +153,19 @@ TEST(AprilTagDetectorTest, CleanRenderCornersWithinATenthOfAPixel) {
   const Comparison& c = r.edges_camera;
   // Measured (seed 42): 157 of 179 visible found (libapriltag, decimate 2), 2 refinements
   // refused (libapriltag's quad on the outer card edge, 4.5 px off, flagged refined == false);
-  // refined corners max 0.171 px (a 60-degree tag under strong barrel distortion), mean 0.012.
-  // The 0.1 px max target of issue 3 is NOT met on every tag: see the lead's report.
+  // refined corners max 0.171 px, mean 0.012 (seeds 43, 44: max 0.151, 0.113).
+  // The 0.1 px max of issue 3 is NOT met on every tag. Measured cause of the worst corner
+  // (barrel camera, but at (562, 279), near the image centre, so not lens distortion; the
+  // truth equals Camera::Project of the corners to 1e-12 px): a tag tilted to 27 x 36 px, so
+  // its black border band is 2.8-3.4 px wide and each step profile spans +-1.4 px. Next to a
+  // white data cell the band's inner edge, blurred by the renderer's 0.6 px optical blur, lifts
+  // the profile's inner end by ~10 % of the contrast (23 DN instead of 12) and the integral
+  // method moves those edge points out by ~0.17 px (next to black cells: ~0.00). With blur
+  // sigma 0.3 or 0.45 px the max is 0.094 / 0.098 px; with 0 (box-filtered pixels) 0.095, but
+  // all three give 0.19 / 0.20 px for seeds 43 / 44 (other steep, small tags). Tried, not kept: the band level fitted along the side from
+  // the profiles next to black cells, plus the half-level crossing (max 0.134 px) or a narrower
+  // integral window (0.122 px) on the others: the mean rose to 0.015 px and small tags got
+  // worse (max 0.30 -> 0.35 px).
   EXPECT_GT(c.detected_visible, 0.85 * c.visible);
   EXPECT_EQ(c.detected_invisible, 0);
   EXPECT_LE(c.refine_failed, 3);

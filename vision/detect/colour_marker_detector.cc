@@ -70,6 +70,10 @@ std::string ColourMarkerDetectorOptions::Check() const {
     return "min_roundness must be in [0, 1]";
   }
   if (!std::isfinite(min_fill) || min_fill < 0 || min_fill > 1) return "min_fill must be in [0, 1]";
+  if (!std::isfinite(shading_spread) || shading_spread < 0) return "shading_spread must be >= 0";
+  if (!std::isfinite(min_unmix_contrast_dn) || min_unmix_contrast_dn < 0) {
+    return "min_unmix_contrast_dn must be >= 0";
+  }
   return "";
 }
 
@@ -108,11 +112,12 @@ struct ColourMarkerDetector::Impl {
       const cv::Mat comp = (labels(roi) == k);  // 255 inside
       cv::Mat weights(roi.size(), CV_64F, cv::Scalar(0));
       if (options.coverage_weighted) {
-        cv::Mat score(roi.size(), CV_64F);
+        cv::Mat score(roi.size(), CV_64F), grey(roi.size(), CV_64F);
         for (int y = 0; y < roi.height; ++y) {
           const std::uint8_t* p = bgr.ptr<std::uint8_t>(y0 + y) + 3 * x0;
           for (int x = 0; x < roi.width; ++x, p += 3) {
             const double mean = (p[0] + p[1] + p[2]) / 3.0;
+            grey.at<double>(y, x) = mean;
             score.at<double>(y, x) = (p[0] - mean) * dir[0] + (p[1] - mean) * dir[1] + (p[2] - mean) * dir[2];
           }
         }
@@ -122,7 +127,8 @@ struct ColourMarkerDetector::Impl {
         cv::dilate(comp, band_outer, k5);
         cv::dilate(comp, ring_inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(7, 7)));
         cv::dilate(comp, ring_outer, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(9, 9)));
-        std::vector<double> ring;
+        std::vector<double> ring, ring_grey, ratios, inner_scores;
+        cv::Mat ring_mask(roi.size(), CV_8UC1, cv::Scalar(0));
         double inner_sum = 0, max_score = 0;
         int inner_count = 0;
         for (int y = 0; y < roi.height; ++y) {
@@ -131,16 +137,38 @@ struct ColourMarkerDetector::Impl {
             if (ring_outer.at<std::uint8_t>(y, x) && !ring_inner.at<std::uint8_t>(y, x) &&
                 labels.at<int>(y0 + y, x0 + x) != k) {
               ring.push_back(s);
+              ring_grey.push_back(grey.at<double>(y, x));
+            }
+            if (ring_inner.at<std::uint8_t>(y, x) && !band_outer.at<std::uint8_t>(y, x) &&
+                labels.at<int>(y0 + y, x0 + x) != k) {
+              ring_mask.at<std::uint8_t>(y, x) = 1;  // 3 px outside: the nearest background
             }
             if (inner.at<std::uint8_t>(y, x)) {
               inner_sum += s;
               ++inner_count;
+              inner_scores.push_back(s);
+              if (grey.at<double>(y, x) > 4.0) ratios.push_back(s / grey.at<double>(y, x));
             }
             if (comp.at<std::uint8_t>(y, x)) max_score = std::max(max_score, s);
           }
         }
         const double s_bg = Median(ring);
         const double s_inner_all = inner_count ? inner_sum / inner_count : max_score;
+        // Shaded blobs (interior scores spread by more than shading_spread): coverage by
+        // unmixing (see the header), alpha = 1 - (q g - s) / (q g_bg - s_bg), q = the marker's
+        // score-to-grey ratio (interior median), g_bg, s_bg = the background just outside.
+        double q = 0, unmix_denom = 0;
+        bool unmix = false;
+        if (options.shading_unmixing && inner_scores.size() >= 5 && ratios.size() >= 5) {
+          std::sort(inner_scores.begin(), inner_scores.end());
+          const double lo = inner_scores[inner_scores.size() / 10];
+          const double hi = inner_scores[inner_scores.size() - 1 - inner_scores.size() / 10];
+          q = Median(ratios);
+          unmix_denom = q * Median(ring_grey) - s_bg;
+          unmix = hi - lo > options.shading_spread * hi &&
+                  unmix_denom >= std::max(options.min_unmix_contrast_dn, 0.25 * (s_inner_all - s_bg));
+        }
+        const Eigen::Vector2d blob_centre(centroids.at<double>(k, 0) - x0, centroids.at<double>(k, 1) - y0);
         // Local interior reference: mean interior score within a 7 x 7 window.
         cv::Mat inner_f, inner_score, sum_score, sum_count;
         inner.convertTo(inner_f, CV_64F, 1.0 / 255.0);
@@ -156,6 +184,39 @@ struct ColourMarkerDetector::Impl {
             } else if (band_outer.at<std::uint8_t>(y, x)) {
               const int other = labels.at<int>(y0 + y, x0 + x);
               if (other != 0 && other != k) continue;  // another blob of this colour
+              if (unmix) {
+                // The background behind this pixel: the nearest ring pixels (3 x 3) outwards
+                // from the blob's centre, so that a background edge behind the marker stays
+                // on its side.
+                double denom = unmix_denom;
+                Eigen::Vector2d u = Eigen::Vector2d(x, y) - blob_centre;
+                if (u.norm() > 0.5) {
+                  u.normalize();
+                  for (double t = 1.0; t <= 8.0; t += 0.5) {
+                    const int qx = static_cast<int>(std::lround(x + t * u.x()));
+                    const int qy = static_cast<int>(std::lround(y + t * u.y()));
+                    if (qx < 1 || qy < 1 || qx + 1 >= roi.width || qy + 1 >= roi.height) break;
+                    if (!ring_mask.at<std::uint8_t>(qy, qx)) continue;
+                    double gs = 0, ss = 0;
+                    int cnt = 0;
+                    for (int dy = -1; dy <= 1; ++dy) {
+                      for (int dx = -1; dx <= 1; ++dx) {
+                        if (!ring_mask.at<std::uint8_t>(qy + dy, qx + dx)) continue;
+                        gs += grey.at<double>(qy + dy, qx + dx);
+                        ss += score.at<double>(qy + dy, qx + dx);
+                        ++cnt;
+                      }
+                    }
+                    denom = (q * gs - ss) / cnt;
+                    break;
+                  }
+                }
+                if (denom >= 0.5 * unmix_denom) {
+                  const double residual = q * grey.at<double>(y, x) - score.at<double>(y, x);
+                  weights.at<double>(y, x) = std::clamp(1.0 - residual / denom, 0.0, 1.0);
+                  continue;
+                }
+              }
               const double c = sum_count.at<double>(y, x);
               const double s_in = c > 0.5 ? sum_score.at<double>(y, x) / c : s_inner_all;
               const double denom = s_in - s_bg;

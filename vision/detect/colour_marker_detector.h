@@ -7,8 +7,19 @@
 // where s is the pixel's colour score (its BGR value, minus its grey mean, projected on the
 // marker colour's chroma direction), s_inside the mean score of interior pixels within 3 px
 // and s_background the median score of a ring 3-4 px outside the outline. So the centroid is
-// that of the silhouette, not of the brightness: shading from a directional light does not pull
-// it towards the lit side (as an intensity-weighted centroid would).
+// that of the silhouette, not of the brightness. But under a directional light the shading
+// changes fastest just inside the silhouette, so s_inside (from 2-5 px inside) is too high on
+// the shaded side and too low on the lit side, and the centroid moves towards the light (by
+// ~0.17 px for 5-13 px spheres). So a shaded blob (interior scores spread by more than
+// shading_spread) is instead unmixed: a band pixel is alpha * (marker colour at some unknown
+// shade) + (1 - alpha) * background, the marker's score-to-grey ratio q (interior median) does
+// not depend on its shade, hence
+//   alpha = 1 - (q g - s) / (q g_bg - s_bg)      (g: the pixel's grey mean)
+// with g_bg, s_bg from the nearest pixels 3 px outside the thresholded blob, outwards from its
+// centre (averaged along that 1 px ring over 3 x 3). This needs a background brighter than
+// min_unmix_contrast_dn (else the local interior reference is kept) and is off by (1 - alpha)
+// times the relative difference between the background just outside the silhouette and the
+// one behind it (a background edge there).
 //
 // Perspective (optional, with a camera): a sphere's silhouette is an ellipse whose centre lies
 // radially outside the projection of the sphere's centre by about sin(theta) * A / pi in
@@ -48,6 +59,10 @@ struct ColourMarkerDetectorOptions {
   double min_roundness = 0.6;        // sqrt(minor / major second moment), 1 = circle
   double min_fill = 0.6;             // area / (pi * a * b) of the moment ellipse, (0, 1]
   bool coverage_weighted = true;     // false: plain centroid of the thresholded pixels
+  bool shading_unmixing = true;      // shaded blobs: coverage by unmixing (see above)
+  double shading_spread = 0.1;       // relative spread of interior scores (10-90 %) above
+                                     // which a blob counts as shaded
+  double min_unmix_contrast_dn = 15.0;  // q g_bg - s_bg below this (dark ground): no unmixing
   bool perspective_correction = true;  // only with a camera
   std::string Check() const;
 };

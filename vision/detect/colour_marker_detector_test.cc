@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
 
@@ -18,25 +19,7 @@ namespace {
 using ::meshsteer::testing::PixelErrorStats;
 using testing::View;
 
-struct Colour {
-  Eigen::Vector3f rgb;
-  double hue_deg;
-};
-const Colour kColours[] = {{{1, 0.05f, 0.05f}, 0},     {{0.05f, 0.9f, 0.1f}, 124}, {{0.1f, 0.2f, 1.0f}, 233},
-                           {{1, 0.85f, 0.0f}, 51},     {{0.95f, 0.1f, 0.9f}, 304}, {{0.0f, 0.85f, 0.9f}, 183}};
-
-ColourMarkerDetectorOptions Options() {
-  ColourMarkerDetectorOptions o;
-  for (int c = 0; c < 6; ++c) {
-    ColourRange r;
-    r.id = c;
-    r.name = "c" + std::to_string(c);
-    r.hue_deg = kColours[c].hue_deg;
-    r.hue_tolerance_deg = 18;
-    o.colours.push_back(r);
-  }
-  return o;
-}
+ColourMarkerDetectorOptions Options() { return testing::SphereDetectorOptions(); }
 
 struct SphereReport {
   ::meshsteer::testing::PixelErrorStats camera, plain, binary;
@@ -47,7 +30,6 @@ struct SphereReport {
 // 12 spheres per camera (2 per colour) at 1-2.5 m over the image, 3 cameras x `frames`.
 SphereReport RunSpheres(const render::RenderOptions& options, int frames, std::uint32_t seed) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(0, 1);
   CameraRig rig;
   rig.cameras = testing::TestCameras();
   auto renderer = render::Renderer::Create(options, rig);
@@ -58,23 +40,8 @@ SphereReport RunSpheres(const render::RenderOptions& options, int frames, std::u
   SphereReport rep;
   for (int cam = 0; cam < rig.num_cameras(); ++cam) {
     const RigCamera& rc = rig.cameras[static_cast<std::size_t>(cam)];
-    const Eigen::Matrix3d world_from_cam = rc.cam_from_world.rotation.toRotationMatrix().transpose();
-    const Eigen::Vector3d eye = testing::EyeOf(rc);
     for (int f = 0; f < frames; ++f) {
-      render::Scene scene;
-      for (int k = 0; k < 12; ++k) {
-        const double px = (k % 4 + 0.15 + 0.7 * u(rng)) / 4 * rc.camera.width_px();
-        const double py = (k / 4 + 0.15 + 0.7 * u(rng)) / 3 * rc.camera.height_px();
-        const Eigen::Vector3d ray = *rc.camera.Unproject(Eigen::Vector2d(px, py));
-        const Eigen::Vector3d centre = eye + world_from_cam * (ray * (1.0 + 1.5 * u(rng)));
-        render::SceneMarker m;
-        m.name = "s" + std::to_string(k);
-        m.style = render::MarkerStyle::kSphere;
-        m.colour_rgb = kColours[k % 6].rgb;
-        m.normal_in_world = Eigen::Vector3d::UnitY();
-        m.position_in_world_m = centre - Eigen::Vector3d::UnitY() * options.sphere_radius_m;
-        scene.markers.push_back(m);
-      }
+      const render::Scene scene = testing::RandomSphereScene(rc, &rng, options.sphere_radius_m);
       const render::RenderedFrame frame = renderer->Render(cam, scene, static_cast<std::uint64_t>(f));
       const ColourMarkerResult rc_res = with_camera->Detect(View(frame.image), &rc.camera);
       const ColourMarkerResult plain_res = with_camera->Detect(View(frame.image));
@@ -103,6 +70,11 @@ SphereReport RunSpheres(const render::RenderOptions& options, int frames, std::u
         used[index] = 1;
         ++rep.found;
         rep.camera.Add(d->centre_px - t.pixel);
+        if (std::getenv("MESHSTEER_DETECT_VERBOSE") && (d->centre_px - t.pixel).norm() > 0.12) {
+          std::printf("    camera %d frame %d sphere %zu (colour %d) at (%.1f, %.1f), area %.1f px: error (%.3f, %.3f)\n",
+                      cam, f, k, colour, t.pixel.x(), t.pixel.y(), d->area_px, d->centre_px.x() - t.pixel.x(),
+                      d->centre_px.y() - t.pixel.y());
+        }
         rep.max_offset = std::max(rep.max_offset, d->perspective_offset_px);
         if (const auto* p = nearest(plain_res, nullptr)) rep.plain.Add(p->centre_px - t.pixel);
         if (const auto* b = nearest(bin_res, nullptr)) rep.binary.Add(b->centre_px - t.pixel);
@@ -136,9 +108,20 @@ TEST(ColourMarkerDetectorTest, SphereCentroidsWithinAFifthOfAPixel) {
   // Symmetric (ambient) shading: within 0.2 px (measured max 0.080, mean 0.015 px).
   EXPECT_LT(flat.camera.max, 0.2);
   EXPECT_LT(flat.camera.max, flat.plain.max);  // the perspective correction helps
-  // Directional light: measured bias ~(0.05, -0.17) px towards the light, max 0.39 px. NOT
-  // within 0.2 px; not yet understood (the renderer's own blob test shows the same bias).
-  EXPECT_LT(lit.camera.max, 0.5);
+  // Directional light. Cause of the former bias (~(0.05, -0.17) px towards the light, max
+  // 0.39 px): the coverage of a silhouette pixel was its score over the mean interior score
+  // within 3 px, but Lambert shading changes fastest just inside the silhouette, so the
+  // shaded side's coverage was underestimated and the lit side's overestimated. The renderer
+  // is right (ambient light: 0.08 px; its own blob test used the same score-based centroid).
+  // Shaded blobs are now unmixed (colour_marker_detector.h): measured (seed 42) max 0.242,
+  // mean 0.031 px, bias (-0.000, -0.015) px. The 0.2 px of issue 3 is NOT met on every sphere:
+  // the 4 of 72 above 0.12 px all sit on the room's floor-wall line (image rows ~400-425),
+  // whose step in brightness (~125 -> 100 DN) falls on the silhouette, so the background just
+  // outside it is not the background behind it (the unmixing needs the latter).
+  EXPECT_LT(lit.camera.max, 0.3);
+  EXPECT_LT(lit.camera.mean(), 0.05);
+  EXPECT_LT(lit.camera.bias().norm(), 0.03);
+  EXPECT_LT(lit.camera.mean(), 0.5 * lit.binary.mean());
 }
 
 TEST(ColourMarkerDetectorTest, NoisyAndJpegSpheres) {
@@ -149,7 +132,7 @@ TEST(ColourMarkerDetectorTest, NoisyAndJpegSpheres) {
   const SphereReport r = RunSpheres(o, 1, meshsteer::testing::TestSeed() + 4);
   Print("noise + JPEG 85, directional light", r);
   EXPECT_GE(r.found, r.visible - 1);
-  EXPECT_LT(r.camera.mean(), 0.4);  // measured 0.31 px (dominated by the lighting bias)
+  EXPECT_LT(r.camera.mean(), 0.15);  // measured 0.100 px (0.31 px before shaded blobs were unmixed)
 }
 
 TEST(ColourMarkerDetectorTest, SilhouetteOffsetFormula) {
@@ -174,6 +157,12 @@ TEST(ColourMarkerDetectorTest, BadInputGivesClearErrors) {
   o = Options();
   o.min_area_px = std::numeric_limits<double>::infinity();
   EXPECT_NE(o.Check().find("min_area_px"), std::string::npos);
+  o = Options();
+  o.shading_spread = std::nan("");
+  EXPECT_NE(o.Check().find("shading_spread"), std::string::npos);
+  o = Options();
+  o.min_unmix_contrast_dn = -1;
+  EXPECT_NE(o.Check().find("min_unmix_contrast_dn"), std::string::npos);
   o = Options();
   o.colours[0].min_saturation = 2;
   EXPECT_FALSE(o.Check().empty());

@@ -76,6 +76,37 @@ void BM_Tracking(benchmark::State& state) {
 }
 BENCHMARK(BM_Tracking)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
+// Colour spheres: 12 spheres (6 colours, 1-2.5 m) on the pinhole camera, default light.
+const Frame& SphereFrame() {
+  static const Frame f = [] {
+    std::mt19937 rng(7);
+    CameraRig rig;
+    rig.cameras = {testing::TestCameras()[0]};
+    render::RenderOptions o;
+    o.sphere_radius_m = 0.015;
+    auto renderer = render::Renderer::Create(o, rig);
+    Frame out;
+    out.camera = rig.cameras[0].camera;
+    out.frame = renderer->Render(0, testing::RandomSphereScene(rig.cameras[0], &rng, o.sphere_radius_m), 0);
+    return out;
+  }();
+  return f;
+}
+
+void BM_ColourMarkers(benchmark::State& state) {
+  const Frame& f = SphereFrame();
+  auto det = ColourMarkerDetector::Create(testing::SphereDetectorOptions());
+  std::size_t found = 0;
+  for (auto _ : state) {
+    const ColourMarkerResult r = det->Detect(testing::View(f.frame.image), state.range(0) ? &f.camera : nullptr);
+    found = r.markers.size();
+    benchmark::DoNotOptimize(r.markers.data());
+  }
+  state.counters["markers"] = static_cast<double>(found);
+  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_ColourMarkers)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
 }  // namespace
 }  // namespace meshsteer::detect
 
