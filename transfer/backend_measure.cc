@@ -1,7 +1,9 @@
 // Measurement program for the back end's figures (docs/transfer.md). Not a test: needs the
 // Sumner horse unpacked somewhere. Usage:
 //   transfer_backend_measure segk FOLDER [K...]        rigid residual vs number of parts
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -80,6 +82,7 @@ TrainOptions OptionsFromEnv() {
   o.features.lengths = Env("MS_FLEN", 1) != 0;
   o.features.angles = Env("MS_FANG", 1) != 0;
   o.features.directions = Env("MS_FDIR", 0) != 0;
+  o.features.template_body_frame = Env("MS_TEMPLATE", o.features.template_body_frame) != 0;
   SynthesisOptions& s = o.synthesis;
   s.iterations = static_cast<int>(Env("MS_ITERS", s.iterations));
   s.greedy_kabsch = Env("MS_GREEDY_KABSCH", s.greedy_kabsch) != 0;
@@ -89,12 +92,37 @@ TrainOptions OptionsFromEnv() {
   s.rotation_weight = Env("MS_W_ROT", s.rotation_weight);
   s.translation_weight = Env("MS_W_TRANS", s.translation_weight);
   s.beta = Env("MS_BETA", s.beta);
+  s.register_to_markers = Env("MS_REGISTER", s.register_to_markers) != 0;
+  s.rotation_confidence_power = Env("MS_ROTCONF", s.rotation_confidence_power);
   o.max_constraints_per_overlap = static_cast<int>(Env("MS_MAXC", o.max_constraints_per_overlap));
+  o.marker_noise = Env("MS_NOISE_SIGMA", o.marker_noise);  // mesh units
+  o.estimate_marker_noise = Env("MS_NOISE_ESTIMATE", o.estimate_marker_noise) != 0;
+  o.noisy_marker_weight = Env("MS_NOISY_W", o.noisy_marker_weight);
+  o.regression.noise_penalty_scale = Env("MS_NOISE_PENALTY", o.regression.noise_penalty_scale);
   return o;
+}
+
+// RMS% after rigidly aligning each predicted frame to its truth (over all vertices): the part
+// of the error that is not a global rigid misplacement.
+double AlignedRmsPercent(const HeldOutResult& r) {
+  double sse = 0.0;
+  long count = 0;
+  for (size_t f = 0; f < r.truth.frames.size(); ++f) {
+    const Eigen::Matrix3Xd& t = r.truth.frames[f];
+    const Eigen::Matrix3Xd& p = r.predicted.frames[f];
+    RigidFitAccumulator acc;
+    for (Eigen::Index v = 0; v < t.cols(); ++v) acc.Add(p.col(v), t.col(v));
+    const Rigid3 fit = acc.Solve();
+    for (Eigen::Index v = 0; v < t.cols(); ++v)
+      sse += (fit * Eigen::Vector3d(p.col(v)) - t.col(v)).squaredNorm();
+    count += 3 * t.cols();
+  }
+  return 100.0 * std::sqrt(sse / std::max(1L, count)) / BoundingBoxDiagonal(*r.truth.rest);
 }
 
 void PrintMetrics(const char* label, const HeldOutResult& r) {
   const auto& m = r.metrics;
+  std::printf("%-14s rigidly aligned RMS %.4f %%\n", label, AlignedRmsPercent(r));
   std::printf("%-14s RMS %.4f %%  KG %.3f %%  max %.3f %%  edge %.3f %%  seam %s  jitter %s  "
               "marker mean %s  analysis %.2f s  synth %.3f ms/frame\n",
               label, m.rms_percent, m.kg_percent, m.max_percent, m.edge_percent.value_or(-1),
@@ -115,6 +143,8 @@ int HeldOut(int argc, char** argv) {
   ho.last_frame = 24;
   const std::string markers = argc > 4 ? argv[4] : "fps16";
   ho.noise_percent = argc > 5 ? std::atof(argv[5]) : 0.0;
+  // MS_NOISE_TRAIN=0: noise on the driving (test) markers only.
+  ho.noise_on_training_markers = Env("MS_NOISE_TRAIN", 1) != 0;
   const bool baselines = argc > 6 && std::string(argv[6]) == "baselines";
   std::vector<int> vertices;
   ModelHeldOutOptions mo;
@@ -145,6 +175,10 @@ int HeldOut(int argc, char** argv) {
     Model model = TrainModelFromFrames(t, seq.topology, seq.RestOrFirstFrame(), meshes, mk, spec, &rep);
     ho.evaluation.part_labels = model.labels;
     if (std::getenv("MS_REPORT")) std::printf("%s", rep.Format().c_str());
+  }
+  if (const char* v = std::getenv("MS_NOISE_PERCENT_GIVEN")) {
+    // The noise level as an option, in % of d (converted to mesh units).
+    mo.train.marker_noise = std::atof(v) / 100.0 * BoundingBoxDiagonal(seq.RestOrFirstFrame());
   }
   const auto r = RunHeldOut(ho, seq, vertices, ModelHeldOutMethod(mo));
   std::printf("protocol %s markers %s noise %.2f %%\n", argv[3], markers.c_str(), ho.noise_percent);

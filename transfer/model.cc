@@ -23,10 +23,31 @@ std::string TrainOptions::Check() const {
   if (!features.positions && !features.lengths && !features.angles && !features.directions)
     why += "at least one feature group must be enabled; ";
   if (max_constraints_per_overlap < 1) why += "max_constraints_per_overlap must be >= 1; ";
+  if (!(marker_noise >= 0) || !std::isfinite(marker_noise))
+    why += "marker_noise must be finite and >= 0 (sigma per coordinate, mesh units); ";
+  if (!(noisy_marker_weight > 0) || !std::isfinite(noisy_marker_weight))
+    why += "noisy_marker_weight must be finite and > 0; ";
   return why;
 }
 
 namespace {
+
+// Driving motions far from the training poses make the linear regression extrapolate shape
+// coefficients without limit, which explodes the parts (measured: real horse mocap steering
+// the Sumner horse gave 700 % edge error). Coefficients beyond kShapeBound standard deviations
+// (Mahalanobis norm over the part's modes) are scaled back onto that ellipsoid; training poses
+// stay well inside it.
+constexpr double kShapeBound = 2.0;
+
+Eigen::VectorXd BoundedShapeCoefficients(const Eigen::VectorXd& c, const Eigen::VectorXd& variances) {
+  if (c.size() == 0 || variances.size() != c.size()) return c;
+  double m2 = 0.0;
+  for (Eigen::Index i = 0; i < c.size(); ++i)
+    if (variances[i] > 0) m2 += c[i] * c[i] / variances[i];
+  const double bound = kShapeBound * std::sqrt(static_cast<double>(c.size()));
+  const double m = std::sqrt(m2);
+  return m > bound ? Eigen::VectorXd(c * (bound / m)) : c;
+}
 
 Eigen::Matrix3Xd VirtualMarkers(const Eigen::Matrix3Xd& mesh, const std::vector<int>& vertices) {
   Eigen::Matrix3Xd m(3, vertices.size());
@@ -45,6 +66,30 @@ Eigen::MatrixXd LimbAngles(const MarkerGraph& graph, const std::vector<Eigen::Ma
     }
   }
   return a;
+}
+
+// Marker noise sigma per coordinate from synchronized training pairs: the residual of each
+// marker against its vertex, in the body frame of the vertices (so a marker's constant offset
+// from its vertex on the skin moves with the body), minus each marker's mean residual.
+double EstimateMarkerNoise(const std::vector<Eigen::Matrix3Xd>& markers,
+                           const std::vector<Eigen::Matrix3Xd>& virtual_markers,
+                           const std::pair<int, int>& reference, const Eigen::Vector3d& up) {
+  const int t_count = static_cast<int>(markers.size());
+  if (t_count < 2) return 0.0;
+  const int m = static_cast<int>(markers[0].cols());
+  std::vector<Eigen::Matrix3Xd> residual(t_count);
+  Eigen::Matrix3Xd mean = Eigen::Matrix3Xd::Zero(3, m);
+  for (int t = 0; t < t_count; ++t) {
+    Rigid3 body;
+    if (!ComputeBodyFrame(virtual_markers[t], reference, up, &body)) body = Rigid3();
+    const Eigen::Matrix3d body_from_world = body.rotation.conjugate().toRotationMatrix();
+    residual[t] = body_from_world * (markers[t] - virtual_markers[t]);
+    mean += residual[t];
+  }
+  mean /= t_count;
+  double sse = 0.0;
+  for (int t = 0; t < t_count; ++t) sse += (residual[t] - mean).squaredNorm();
+  return std::sqrt(sse / (3.0 * m * (t_count - 1)));
 }
 
 std::string Join(const MarkerSpec& spec, const std::vector<int>& path) {
@@ -183,6 +228,7 @@ Model TrainModelFromFrames(const TrainOptions& options, const MeshTopology& topo
   model.synthesis = options.synthesis;
   model.max_constraints_per_overlap = options.max_constraints_per_overlap;
   model.markers_in_mesh_space = options.synchronized;
+  model.noisy_marker_weight = options.noisy_marker_weight;
 
   // A. Segmentation.
   const auto neighbors = VertexNeighbors(topology, n);
@@ -221,6 +267,10 @@ Model TrainModelFromFrames(const TrainOptions& options, const MeshTopology& topo
   model.graph = DeriveMarkerGraph(spec_in, seg.labels, model.skeleton, train_markers, diagonal, model.up);
   model.spec.reference = model.graph.reference;
   model.spec.limbs = model.graph.limbs;
+  // The template body frame: synchronized training only (measured: unsynchronised training,
+  // whose variance adaption works per feature, does worse with it on the finger test).
+  model.features.template_body_frame = options.features.template_body_frame && options.synchronized;
+  if (model.features.template_body_frame) FitBodyTemplate(train_markers, model.up, &model.graph);
 
   // C. Features; pose parameters of the mesh frames.
   ReportProgress(progress, 0.8, "regression");
@@ -228,7 +278,7 @@ Model TrainModelFromFrames(const TrainOptions& options, const MeshTopology& topo
   const int t_count = static_cast<int>(train_markers.size());
   std::vector<Rigid3> bodies(t_count);
   for (int t = 0; t < t_count; ++t)
-    if (!ComputeBodyFrame(train_markers[t], model.graph.reference, model.up, &bodies[t]))
+    if (!ComputeBodyFrame(train_markers[t], model.graph, model.up, &bodies[t]))
       ThrowInputError("markers", AtFrame(t + 1), "cannot form the body frame from the reference edge");
   model.mean_body_rotations.resize(k);
   int num_shape = 0;
@@ -258,8 +308,26 @@ Model TrainModelFromFrames(const TrainOptions& options, const MeshTopology& topo
     if (km > 0) groups.push_back({col, km});
     col += km;
   }
-  // F. Regression.
-  model.regression.Fit(options.regression, x, y, groups);
+  // Marker noise: given, or estimated from the synchronized markers against their vertices.
+  model.marker_noise = options.marker_noise;
+  if (options.synchronized && options.marker_noise == 0 && options.estimate_marker_noise) {
+    std::vector<Eigen::Matrix3Xd> on_mesh;
+    for (int j : train_mesh_frames) on_mesh.push_back(VirtualMarkers(meshes[j], spec_in.vertices));
+    model.marker_noise = EstimateMarkerNoise(train_markers, on_mesh, model.graph.reference, model.up);
+    // Rounding-level residuals (markers taken from the mesh) count as exact.
+    if (model.marker_noise < 1e-9 * diagonal) model.marker_noise = 0.0;
+    rep.marker_noise_estimated = true;
+  }
+  rep.marker_noise = model.marker_noise;
+  // F. Regression (errors-in-variables when the markers are noisy).
+  if (model.marker_noise > 0) {
+    const Eigen::MatrixXd noise = PoseFeatureNoiseCovariance(options.features, model.graph,
+                                                             model.up, train_markers,
+                                                             model.marker_noise);
+    model.regression.Fit(options.regression, x, y, groups, noise);
+  } else {
+    model.regression.Fit(options.regression, x, y, groups);
+  }
   rep.num_training_pairs = t_count;
 
   // D. Pose adaption (unsynchronised).
@@ -271,7 +339,8 @@ Model TrainModelFromFrames(const TrainOptions& options, const MeshTopology& topo
     double step = 0.0;
     for (int f = 0; f + 1 < f_count; ++f) step += (meshes[f + 1] - meshes[f]).norm();
     step /= (f_count - 1);
-    const bool cyclic = (meshes[f_count - 1] - meshes[0]).norm() < 1.5 * step;
+    // A loop: the last frame is about one step before the first (the Sumner gallop: 1.6 steps).
+    const bool cyclic = (meshes[f_count - 1] - meshes[0]).norm() < 2.0 * step;
     model.adaption = AdaptPose(options.adaption, LimbAngles(model.graph, train_markers),
                                LimbAngles(model.graph, mocap), x, xm, cyclic, &rep.adaption);
     for (int& i : rep.adaption.mapping) i = train_mesh_frames[i];
@@ -332,17 +401,27 @@ void Model::Finalize() {
   if (blend_weights.size() != parts.size()) blend_weights = ComputeBlendWeights(sets, neighbors, num_vertices);
   synthesizer_ = Synthesizer(parts, adjacent_pairs, overlaps, skeleton.parent, skeleton.order,
                              blend_weights, num_vertices, max_constraints_per_overlap);
+  diagonal_ = BoundingBoxDiagonal(rest);
+}
+
+double Model::MarkerWeight(const SynthesisOptions& solver, double sigma) const {
+  if (sigma < 0) sigma = marker_noise;
+  if (!(sigma > 0) || !(diagonal_ > 0)) return solver.marker_weight;
+  if (!(solver.marker_weight > 0)) return 0.0;
+  const double relative = sigma / diagonal_;
+  return 1.0 / (1.0 / solver.marker_weight + relative * relative / noisy_marker_weight);
 }
 
 Eigen::Matrix3Xd Model::SynthesizeFrame(const SynthesisOptions& solver, bool use_marker_positions,
                                         const Eigen::Matrix3Xd& markers,
-                                        const Eigen::Matrix3Xd* next, SynthesisState* state) const {
+                                        const Eigen::Matrix3Xd* next, SynthesisState* state,
+                                        double marker_noise_sigma) const {
   const int k = num_parts();
   Eigen::VectorXd x = PoseFeatureRow(features, graph, up, markers, next, false);
   x = adaption.Apply(x);
   const Eigen::VectorXd y = regression.Predict(x);
   Rigid3 body;
-  if (!ComputeBodyFrame(markers, graph.reference, up, &body))
+  if (!ComputeBodyFrame(markers, graph, up, &body))
     ThrowInputError("markers", "", "cannot form the body frame from the reference markers");
   SynthesisInput input;
   input.rotations.resize(k);
@@ -353,15 +432,29 @@ Eigen::Matrix3Xd Model::SynthesizeFrame(const SynthesisOptions& solver, bool use
   int col = 3 * k + 3;
   for (int p = 0; p < k; ++p) {
     const int km = parts[p].num_modes();
-    input.shapes[p] = y.segment(col, km);
+    input.shapes[p] = BoundedShapeCoefficients(y.segment(col, km), parts[p].variances);
     col += km;
   }
   if (use_marker_positions)
     for (int mk = 0; mk < spec.num_markers(); ++mk)
       input.markers.emplace_back(spec.vertices[mk], markers.col(mk));
+  if (solver.rotation_confidence_power > 0 &&
+      static_cast<int>(regression.group_loo_rms().size()) >= k) {
+    double log_sum = 0.0;
+    for (int p = 0; p < k; ++p) log_sum += std::log(std::max(regression.group_loo_rms()[p], 1e-12));
+    const double g = std::exp(log_sum / k);
+    input.rotation_confidence.resize(k);
+    for (int p = 0; p < k; ++p)
+      input.rotation_confidence[p] = std::pow(g / std::max(regression.group_loo_rms()[p], 1e-12),
+                                              2.0 * solver.rotation_confidence_power);
+  }
   SynthesisState local;
   SynthesisState* s = state ? state : &local;
-  synthesizer_.Solve(solver, input, s);
+  SynthesisOptions weighted = solver;
+  weighted.marker_weight = MarkerWeight(solver, marker_noise_sigma);
+  if ((marker_noise_sigma < 0 ? marker_noise : marker_noise_sigma) > 0)
+    weighted.register_to_markers = true;
+  synthesizer_.Solve(weighted, input, s);
   Eigen::Matrix3Xd out;
   synthesizer_.Assemble(*s, &out);
   return out;
@@ -375,6 +468,8 @@ MeshSequence Model::Synthesize(const SynthesizeOptions& options, const MarkerTra
   if (fcount < 1) ThrowInputError("markers", "", "no marker frames");
   if (!(options.marker_scale > 0) || !std::isfinite(options.marker_scale))
     ThrowInputError("synthesis options", "", "marker_scale must be positive");
+  if (std::isnan(options.marker_noise) || std::isinf(options.marker_noise))
+    ThrowInputError("synthesis options", "", "marker_noise must be finite (< 0 = as trained)");
   const SynthesisOptions& solver = options.use_model_solver ? synthesis : options.solver;
   const std::string why = solver.Check();
   if (!why.empty()) ThrowInputError("synthesis options", "", why);
@@ -412,7 +507,8 @@ MeshSequence Model::Synthesize(const SynthesizeOptions& options, const MarkerTra
   for (int f = 0; f < fcount; ++f) {
     const Eigen::Matrix3Xd* next = f + 1 < fcount ? &frames[f + 1] : nullptr;
     try {
-      out.frames[f] = SynthesizeFrame(solver, use_positions, frames[f], next, &state);
+      out.frames[f] =
+          SynthesizeFrame(solver, use_positions, frames[f], next, &state, options.marker_noise);
     } catch (const InputError& e) {
       ThrowInputError("markers", AtFrame(f + 1), e.what());
     }
@@ -434,6 +530,9 @@ std::string TrainReport::Format() const {
   s << "segmentation: " << segmentation.num_parts << " parts, rigid residual "
     << segmentation.rigid_rms_percent << " % of d (per coordinate), " << segmentation.time_s
     << " s\n";
+  s << "marker noise: " << marker_noise << " mesh units per coordinate ("
+    << (diagonal > 0 ? 100.0 * marker_noise / diagonal : 0.0) << " % of d"
+    << (marker_noise_estimated ? ", estimated" : "") << ")\n";
   s << "marker graph" << (graph_derived ? " (derived from the skeleton)" : "") << ": reference "
     << reference << "\n";
   for (const auto& l : limbs) s << "  limb " << l << "\n";
@@ -474,7 +573,9 @@ std::string TrainReport::Format() const {
 namespace {
 
 constexpr char kMagic[8] = {'M', 'S', 'H', 'S', 'T', 'E', 'E', 'R'};
-constexpr std::uint32_t kVersion = 1;
+// Version 2 appends the marker noise and its weight; version 1 files still load (exact
+// markers).
+constexpr std::uint32_t kVersion = 2;
 constexpr std::size_t kHeaderSize = 8 + 4 + 8 + 8;
 
 std::uint64_t Fnv1a(const char* data, std::size_t size) {
@@ -683,6 +784,13 @@ std::string SerializeModel(const Model& m) {
   w.Vec(m.adaption.offset);
   WriteSynthesisOptions(w, m.synthesis);
   w.I(m.max_constraints_per_overlap);
+  w.D(m.marker_noise);
+  w.D(m.noisy_marker_weight);
+  w.I(m.synthesis.register_to_markers);
+  w.D(m.synthesis.rotation_confidence_power);
+  w.I(m.features.template_body_frame);
+  w.Mat(m.graph.body_template);
+  w.Vec(m.graph.body_weights);
   std::string& payload = w.bytes();
   std::string out(kMagic, 8);
   const std::uint32_t version = kVersion;
@@ -702,9 +810,9 @@ Model DeserializeModel(const std::string& bytes, const std::string& source) {
   std::memcpy(&version, bytes.data() + 8, 4);
   std::memcpy(&size, bytes.data() + 12, 8);
   std::memcpy(&sum, bytes.data() + 20, 8);
-  if (version != kVersion)
+  if (version != kVersion && version != 1)
     ThrowInputError(source, "", "model file version " + std::to_string(version) +
-                                    " is not supported (this build reads version " +
+                                    " is not supported (this build reads versions 1 to " +
                                     std::to_string(kVersion) + ")");
   if (size != bytes.size() - kHeaderSize)
     ThrowInputError(source, "", "model file size mismatch: header says " + std::to_string(size) +
@@ -786,6 +894,17 @@ Model DeserializeModel(const std::string& bytes, const std::string& source) {
   m.adaption.offset = r.Vec();
   m.synthesis = ReadSynthesisOptions(r);
   m.max_constraints_per_overlap = r.Int();
+  if (version >= 2) {
+    m.marker_noise = r.D();
+    m.noisy_marker_weight = r.D();
+    m.synthesis.register_to_markers = r.I() != 0;
+    m.synthesis.rotation_confidence_power = r.D();
+    m.features.template_body_frame = r.I() != 0;
+    const Eigen::MatrixXd body_template = r.Mat();
+    if (body_template.size() > 0 && body_template.rows() != 3) r.Fail("body template rows");
+    if (body_template.size() > 0) m.graph.body_template = body_template;
+    m.graph.body_weights = r.Vec();
+  }
   if (!r.done()) r.Fail("trailing bytes");
   // Consistency checks (sizes and index ranges), so a crafted file cannot crash synthesis.
   const int n = m.num_vertices;
@@ -849,6 +968,14 @@ Model DeserializeModel(const std::string& bytes, const std::string& source) {
   if (!m.adaption.empty() && (m.adaption.scale.size() != nf || m.adaption.offset.size() != nf))
     fail("adaption size");
   if (!m.synthesis.Check().empty() || m.max_constraints_per_overlap < 1) fail("synthesis options");
+  if (!(m.marker_noise >= 0) || !std::isfinite(m.marker_noise) || !(m.noisy_marker_weight > 0) ||
+      !std::isfinite(m.noisy_marker_weight))
+    fail("marker noise");
+  if (m.graph.body_template.size() > 0 &&
+      (m.graph.body_template.rows() != 3 || m.graph.body_template.cols() != nm ||
+       m.graph.body_weights.size() != nm || !m.graph.body_template.allFinite() ||
+       !m.graph.body_weights.allFinite()))
+    fail("body template");
   m.Finalize();
   return m;
 }

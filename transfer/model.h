@@ -50,6 +50,21 @@ struct TrainOptions {
   // Default synthesis settings stored in the model.
   SynthesisOptions synthesis;
   int max_constraints_per_overlap = 48;
+  // Expected noise of the markers: sigma per coordinate, mesh units (after marker_scale /
+  // mesh_from_markers). 0 = exact markers, or as estimated (below). It trains the regression
+  // noise-aware (errors-in-variables ridge, regression.h), weights the markers' positional
+  // constraints in synthesis (noisy_marker_weight) and turns on the synthesis' rigid
+  // registration to the markers (SynthesisOptions::register_to_markers).
+  double marker_noise = 0.0;
+  // Synchronized training with marker_noise = 0: estimate sigma from the training markers'
+  // residual against the mesh vertices they sit on (per-marker mean offset in the body frame
+  // removed). Exact markers estimate 0.
+  bool estimate_marker_noise = true;
+  // The positional constraint of a marker with noise sigma weighs
+  // 1 / (1 / synthesis.marker_weight + (sigma / d)^2 / noisy_marker_weight), d = the rest
+  // mesh's bounding-box diagonal: marker_weight for exact markers, noisy_marker_weight (d /
+  // sigma)^2 for noisy ones. Measured on the horse (docs/transfer.md).
+  double noisy_marker_weight = 3e-4;
 
   std::string Check() const;  // empty if valid
 };
@@ -71,6 +86,8 @@ struct TrainReport {
   int num_training_pairs = 0;
   int num_vertices = 0;
   double diagonal = 0.0;
+  double marker_noise = 0.0;              // sigma used (mesh units), given or estimated
+  bool marker_noise_estimated = false;    // sigma estimated from the training markers
   SegmentationSummary segmentation;
   std::vector<PartReport> parts;
   int root_part = 0;
@@ -92,6 +109,9 @@ struct SynthesizeOptions {
   double marker_scale = 1.0;
   Rigid3 mesh_from_markers;
   bool warm_start = true;            // (reserved) start each frame from the previous one
+  // Marker noise sigma per coordinate (mesh units) for the positional constraints' weight:
+  // < 0 = as trained (Model::marker_noise), >= 0 overrides (the regression stays as trained).
+  double marker_noise = -1.0;
 };
 
 struct SynthesizeReport {
@@ -124,6 +144,12 @@ class Model {
   FeatureAdaption adaption;              // driving features -> mesh feature space
   SynthesisOptions synthesis;
   int max_constraints_per_overlap = 48;
+  double marker_noise = 0.0;             // sigma per coordinate, mesh units (TrainOptions)
+  double noisy_marker_weight = 3e-4;     // TrainOptions::noisy_marker_weight
+
+  // Weight of the markers' positional constraints for noise sigma (mesh units; < 0 = the
+  // model's marker_noise), from solver.marker_weight (TrainOptions::noisy_marker_weight).
+  double MarkerWeight(const SynthesisOptions& solver, double sigma = -1.0) const;
 
   int num_parts() const { return static_cast<int>(parts.size()); }
   // Must be called after the fields are set (TrainModel and LoadModel do).
@@ -131,10 +157,12 @@ class Model {
 
   // One mesh frame (3 x N) from one marker frame (3 x M, spec order, mesh space, all finite).
   // `next` (may be null) is the following frame, for movement directions.
+  // `marker_noise` < 0: the model's; else sigma (mesh units) for the marker weight.
   Eigen::Matrix3Xd SynthesizeFrame(const SynthesisOptions& solver, bool use_marker_positions,
                                    const Eigen::Matrix3Xd& markers,
                                    const Eigen::Matrix3Xd* next = nullptr,
-                                   SynthesisState* state = nullptr) const;
+                                   SynthesisState* state = nullptr,
+                                   double marker_noise = -1.0) const;
   // One mesh frame per marker frame. Throws InputError if a spec marker is absent from
   // `markers` or a marker has no valid value at all.
   MeshSequence Synthesize(const SynthesizeOptions& options, const MarkerTrajectories& markers,
@@ -144,6 +172,7 @@ class Model {
  private:
   Synthesizer synthesizer_;
   std::vector<int> root_parts_of_markers_;
+  double diagonal_ = 0.0;
 };
 
 // Trains on `mesh` (all its frames) and `markers` (names as in `spec`). Throws InputError on

@@ -1,6 +1,8 @@
 #include "transfer/model.h"
 
+#include <cmath>
 #include <fstream>
+#include <random>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -59,6 +61,7 @@ TEST(ModelTest, UnsynchronisedTrainingWithAdaptedMarkers) {
   const auto markers = Trajectories(finger.spec, testing::VirtualMarkerFrames(other.sequence.frames, finger.spec.vertices));
   TrainReport report;
   const Model model = TrainModel(FingerOptions(false), finger.sequence, markers, finger.spec, &report);
+  EXPECT_FALSE(model.features.template_body_frame);  // synchronized training only
   EXPECT_TRUE(report.adaption.performed);
   EXPECT_TRUE(report.adaption.cyclic);
   SynthesizeReport sr;
@@ -112,6 +115,68 @@ TEST(ModelTest, SaveLoadRoundTripAndCorruptFiles) {
            std::vector<std::uint8_t>(bytes.begin(), bytes.end()), 20, testing::TestSeed()))
     EXPECT_THROW(DeserializeModel(std::string(broken.bytes.begin(), broken.bytes.end()), "m"), InputError)
         << broken.label;
+}
+
+// Synchronized markers = their vertices + Gaussian noise of known sigma: the model estimates
+// sigma from the training pairs, and exact markers estimate 0. The noisy model predicts
+// held-out frames from noisy markers better than a model told the markers are exact.
+TEST(ModelTest, EstimatesMarkerNoiseAndUsesIt) {
+  const testing::Finger finger = testing::MakeFinger(24);
+  const auto& seq = finger.sequence;
+  const double d = BoundingBoxDiagonal(*seq.rest);
+  const double sigma = 0.01 * d;
+  std::mt19937 rng(testing::TestSeed() + 5);
+  std::normal_distribution<double> n(0.0, sigma);
+  std::vector<Eigen::Matrix3Xd> train, test;
+  for (int f = 0; f < seq.num_frames(); ++f) (f % 3 == 2 ? test : train).push_back(seq.frames[f]);
+  auto noisy = [&](std::vector<Eigen::Matrix3Xd> frames) {
+    for (auto& m : frames)
+      for (int i = 0; i < m.size(); ++i) m.data()[i] += n(rng);
+    return frames;
+  };
+  const auto exact_markers = testing::VirtualMarkerFrames(train, finger.spec.vertices);
+  const auto train_markers = noisy(exact_markers);
+  const auto test_markers = noisy(testing::VirtualMarkerFrames(test, finger.spec.vertices));
+  TrainReport exact_report, noisy_report;
+  TrainModelFromFrames(FingerOptions(true), seq.topology, *seq.rest, train, exact_markers,
+                       finger.spec, &exact_report);
+  EXPECT_EQ(exact_report.marker_noise, 0.0);
+  EXPECT_TRUE(exact_report.marker_noise_estimated);
+  const Model aware = TrainModelFromFrames(FingerOptions(true), seq.topology, *seq.rest, train,
+                                           train_markers, finger.spec, &noisy_report);
+  EXPECT_TRUE(noisy_report.marker_noise_estimated);
+  // 16 frames x 6 markers x 3 coordinates: the estimate is within ~15 % (mean offsets removed).
+  EXPECT_NEAR(noisy_report.marker_noise, sigma, 0.2 * sigma);
+  EXPECT_NEAR(aware.marker_noise, noisy_report.marker_noise, 1e-15);
+  TrainOptions unaware_options = FingerOptions(true);
+  unaware_options.estimate_marker_noise = false;
+  const Model unaware = TrainModelFromFrames(unaware_options, seq.topology, *seq.rest, train,
+                                             train_markers, finger.spec);
+  EXPECT_EQ(unaware.marker_noise, 0.0);
+  // The marker weight falls with the noise.
+  EXPECT_EQ(unaware.MarkerWeight(unaware.synthesis), unaware.synthesis.marker_weight);
+  EXPECT_LT(aware.MarkerWeight(aware.synthesis), 0.1 * aware.synthesis.marker_weight);
+  EXPECT_EQ(aware.MarkerWeight(aware.synthesis, 0.0), aware.synthesis.marker_weight);
+  double sse_aware = 0.0, sse_unaware = 0.0;
+  for (size_t j = 0; j < test.size(); ++j) {
+    sse_aware += std::pow(testing::RmsPercent(aware.SynthesizeFrame(aware.synthesis, true, test_markers[j]), test[j], d), 2);
+    sse_unaware += std::pow(testing::RmsPercent(unaware.SynthesizeFrame(unaware.synthesis, true, test_markers[j]), test[j], d), 2);
+  }
+  EXPECT_LT(sse_aware, sse_unaware);
+  // A given sigma wins over the estimate, and it survives the model file.
+  TrainOptions given = FingerOptions(true);
+  given.marker_noise = 0.5 * sigma;
+  const Model told = TrainModelFromFrames(given, seq.topology, *seq.rest, train, train_markers, finger.spec);
+  EXPECT_EQ(told.marker_noise, 0.5 * sigma);
+  const Model loaded = DeserializeModel(SerializeModel(told), "m");
+  EXPECT_EQ(loaded.marker_noise, told.marker_noise);
+  EXPECT_EQ(loaded.graph.body_template, told.graph.body_template);
+  EXPECT_EQ((loaded.SynthesizeFrame(loaded.synthesis, true, test_markers[0]) -
+             told.SynthesizeFrame(told.synthesis, true, test_markers[0])).cwiseAbs().maxCoeff(), 0.0);
+  TrainOptions bad = FingerOptions(true);
+  bad.marker_noise = -1.0;
+  EXPECT_THROW(TrainModelFromFrames(bad, seq.topology, *seq.rest, train, train_markers, finger.spec),
+               InputError);
 }
 
 TEST(ModelTest, BadInputsAreInputErrors) {

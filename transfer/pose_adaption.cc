@@ -67,7 +67,8 @@ FeatureAdaption AdaptPose(const PoseAdaptionOptions& options, const Eigen::Matri
   if (mesh_angles.cols() > 0) {
     if (rep.cyclic) {
       double best = std::numeric_limits<double>::infinity();
-      const int speeds = 41;
+      // Log-spaced speeds about 2 % apart.
+      const int speeds = std::max(2, static_cast<int>(std::ceil(std::log(options.max_speed / options.min_speed) / std::log(1.02)))) + 1;
       for (int si = 0; si < speeds; ++si) {
         const double speed = options.min_speed *
             std::pow(options.max_speed / options.min_speed, speeds > 1 ? si / (speeds - 1.0) : 0.0);

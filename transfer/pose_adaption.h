@@ -24,8 +24,10 @@ namespace meshsteer {
 struct PoseAdaptionOptions {
   enum class Cyclic { kAuto, kYes, kNo };
   Cyclic cyclic = Cyclic::kAuto;   // is the mesh sequence a loop?
-  double min_speed = 0.5;          // mesh frames per marker frame
-  double max_speed = 2.0;
+  // Mesh frames per marker frame. The range is wide because motion capture is often recorded
+  // at 5-10 x a mesh sequence's rate (VHDC at 240 Hz against a 24-frame gallop cycle: ~0.14).
+  double min_speed = 0.05;
+  double max_speed = 4.0;
   bool variance_adaption = true;
   std::string Check() const;
 };

@@ -21,6 +21,8 @@ struct RidgeOptions {
   std::vector<double> relative_lambdas;
   // If > 0, use this relative lambda for every group (no search).
   double fixed_relative_lambda = 0.0;
+  // Multiplier of the input-noise penalty (Fit with an input noise covariance only).
+  double noise_penalty_scale = 1.0;
   std::string Check() const;
 };
 
@@ -36,6 +38,16 @@ class RidgeRegression {
   // Throws InputError if F < 2, sizes disagree or values are not finite.
   void Fit(const RidgeOptions& options, const Eigen::MatrixXd& x, const Eigen::MatrixXd& y,
            std::vector<RidgeGroup> groups = {});
+  // Errors-in-variables form: the inputs met at prediction time carry zero-mean noise of
+  // covariance `input_noise_covariance` (D x D, input units squared, per input row). The
+  // penalty becomes W^T (lambda I + noise_penalty_scale * F * C_s) W with C_s the covariance
+  // in z-scored units: the expected extra squared error of the F training rows under that
+  // noise, so the weights do not lean on features the noise swamps. lambda is still chosen per
+  // group by exact leave-one-out (dual form, one F x F eigendecomposition per grid value). A
+  // zero covariance gives the same fit as the overload above. Throws InputError if the
+  // covariance is not D x D, not finite or not symmetric.
+  void Fit(const RidgeOptions& options, const Eigen::MatrixXd& x, const Eigen::MatrixXd& y,
+           std::vector<RidgeGroup> groups, const Eigen::MatrixXd& input_noise_covariance);
 
   // x: D inputs -> O outputs.
   Eigen::VectorXd Predict(const Eigen::VectorXd& x) const;

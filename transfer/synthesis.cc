@@ -23,6 +23,7 @@ std::string SynthesisOptions::Check() const {
   nonneg(rotation_weight, "rotation_weight");
   nonneg(translation_weight, "translation_weight");
   nonneg(beta, "beta");
+  nonneg(rotation_confidence_power, "rotation_confidence_power");
   return why.str();
 }
 
@@ -195,6 +196,26 @@ void Synthesizer::Solve(const SynthesisOptions& options, const SynthesisInput& i
       state->translations[p] = mean_target * inv - state->rotations[p] * (mean_source * inv);
     }
   }
+  // --- Rigid registration of the whole body to the markers ---
+  std::vector<Eigen::Quaterniond> prior_rotations(input.rotations.begin(), input.rotations.end());
+  Eigen::Vector3d prior_root_translation = input.root_translation;
+  if (options.register_to_markers && markers.size() >= 3) {
+    RigidFitAccumulator acc;
+    for (const MarkerTerm& m : markers) {
+      const Eigen::Vector3d y = state->rotations[m.part] *
+                                    LocalPoint(models[m.part], m.local, state->shapes[m.part]) +
+                                state->translations[m.part];
+      acc.Add(y, m.target, m.weight);
+    }
+    const Rigid3 fit = acc.Solve();
+    const Eigen::Matrix3d r = fit.rotation.toRotationMatrix();
+    for (int p = 0; p < k; ++p) {
+      state->rotations[p] = r * state->rotations[p];
+      state->translations[p] = fit * state->translations[p];
+      prior_rotations[p] = (fit.rotation * prior_rotations[p]).normalized();
+    }
+    prior_root_translation = fit * prior_root_translation;
+  }
   // --- Joint Gauss-Newton refinement ---
   std::vector<int> offset(k + 1, 0);
   for (int p = 0; p < k; ++p)
@@ -251,7 +272,7 @@ void Synthesizer::Solve(const SynthesisOptions& options, const SynthesisInput& i
     for (int p = 0; p < k; ++p) {
       const double w = options.rotation_weight * radius2_[p] * rot_conf[p];
       if (w > 0) {
-        const Eigen::Matrix3d rel = state->rotations[p] * input.rotations[p].toRotationMatrix().transpose();
+        const Eigen::Matrix3d rel = state->rotations[p] * prior_rotations[p].toRotationMatrix().transpose();
         const Eigen::Vector3d r = RotationLog(Eigen::Quaterniond(rel));
         cost += w * r.squaredNorm();
         if (build) {
@@ -271,7 +292,7 @@ void Synthesizer::Solve(const SynthesisOptions& options, const SynthesisInput& i
       }
     }
     if (options.translation_weight > 0) {
-      const Eigen::Vector3d r = state->translations[root] - input.root_translation;
+      const Eigen::Vector3d r = state->translations[root] - prior_root_translation;
       cost += options.translation_weight * r.squaredNorm();
       if (build) {
         h.block<3, 3>(offset[root] + 3, offset[root] + 3).diagonal().array() += options.translation_weight;

@@ -40,6 +40,16 @@ struct SynthesisOptions {
   double rotation_weight = 20.0;   // times L_p^2, per part
   double translation_weight = 1.0; // root translation prior
   double beta = 0.01;              // shape prior (paper eq. 7); measured (docs/transfer.md)
+  // With marker constraints: after the greedy alignment, move the whole body (all parts and
+  // the rotation and root translation priors) by the rigid transform that best fits its marker
+  // vertices to the markers, so the priors are relative to a frame all markers agree on.
+  // Measured: a clear gain with noisy markers, a slight loss with exact ones; Model turns it on
+  // whenever its marker noise is > 0.
+  bool register_to_markers = false;
+  // Model::SynthesizeFrame: each part's rotation prior is multiplied by
+  // (g / e_p)^(2 * rotation_confidence_power), e_p = the leave-one-out RMS of the part's
+  // predicted rotation, g = their geometric mean (0 = every part alike; 1 = inverse variance).
+  double rotation_confidence_power = 0.0;
   std::string Check() const;
 };
 

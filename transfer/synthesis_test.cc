@@ -99,5 +99,36 @@ TEST(SynthesisTest, GreedyAlignmentAndRefinementFixBadPredictions) {
   EXPECT_LT(refined_error, 0.5 * greedy_error);
 }
 
+// The whole prediction misplaced by one rigid transform (as a noisy body frame does):
+// registration to exact markers puts it back before any refinement.
+TEST(SynthesisTest, RegistrationToMarkersUndoesAGlobalMisplacement) {
+  FingerSetup s;
+  const int f = 7;
+  const auto& truth = s.finger.sequence.frames[f];
+  SynthesisInput in = s.TrueInput(f);
+  const Rigid3 wrong(RotationExp(Eigen::Vector3d(0.02, 0.15, -0.05)), Eigen::Vector3d(0.05, -0.02, 0.03));
+  for (auto& q : in.rotations) q = wrong.rotation * q;
+  in.root_translation = wrong * in.root_translation;
+  for (int k = 0; k < s.finger.spec.num_markers(); ++k)
+    in.markers.emplace_back(s.finger.spec.vertices[k], truth.col(s.finger.spec.vertices[k]));
+  SynthesisOptions plain, registered;
+  plain.iterations = 0;
+  registered.iterations = 0;
+  registered.register_to_markers = true;
+  SynthesisState state;
+  Eigen::Matrix3Xd out;
+  s.synth.Solve(plain, in, &state);
+  s.synth.Assemble(state, &out);
+  EXPECT_GT(testing::RmsPercent(out, truth, s.diagonal), 1.0);
+  s.synth.Solve(registered, in, &state);
+  s.synth.Assemble(state, &out);
+  EXPECT_LT(testing::RmsPercent(out, truth, s.diagonal), 0.01);
+  // With the refinement too, the priors moved along: the solution stays put.
+  registered.iterations = 4;
+  s.synth.Solve(registered, in, &state);
+  s.synth.Assemble(state, &out);
+  EXPECT_LT(testing::RmsPercent(out, truth, s.diagonal), 0.01);
+}
+
 }  // namespace
 }  // namespace meshsteer
