@@ -69,8 +69,8 @@ class BoardBuilder {
     b.name = source_;
     if (kind == "chessboard" || kind == "checkerboard") {
       b.kind = BoardKind::kChessboard;
-      b.cols = Int({"cols", "targetcols"});
-      b.rows = Int({"rows", "targetrows"});
+      b.cols = Int({"cols", "targetcols", "inner_cols"});
+      b.rows = Int({"rows", "targetrows", "inner_rows"});
       b.square_m = Double({"square", "square_m", "rowspacingmeters"});
       Optional({"colspacingmeters"});
     } else if (kind == "charuco") {
@@ -79,14 +79,16 @@ class BoardBuilder {
       b.squares_y = Int({"squares_y"});
       b.square_m = Double({"square", "square_m"});
       b.marker_m = Double({"marker", "marker_m"});
-      if (auto v = Optional({"dict", "dictionary"})) b.dictionary = *v;
+      if (auto v = Optional({"dict", "dictionary"})) b.dictionary = DictionaryName(*v);
       if (auto v = Optional({"legacy"})) b.legacy = Bool(*v, "legacy");
+      // meshsteer synth's board.yaml: "layout: opencv-4.6" (or "legacy").
+      if (auto v = Optional({"layout"})) b.legacy = Lower(*v) == "legacy";
     } else if (kind == "aprilgrid") {
       b.kind = BoardKind::kAprilGrid;
       b.tag_rows = Int({"rows", "tagrows"});
       b.tag_cols = Int({"cols", "tagcols"});
-      b.tag_m = Double({"tag", "tag_m", "tagsize"});
-      b.spacing_ratio = Double({"spacing", "tagspacing"});
+      b.tag_m = Double({"tag", "tag_m", "tagsize", "tag_size_m"});
+      b.spacing_ratio = Double({"spacing", "tagspacing", "spacing_ratio"});
       if (auto v = Optional({"family", "tagfamily"})) b.family = *v;
       if (auto v = Optional({"first_id"})) b.first_id = ParseInt(*v, "first_id");
     } else {
@@ -94,6 +96,7 @@ class BoardBuilder {
                       "unknown board type '" + kind_text +
                           "' (expected chessboard, charuco or aprilgrid)");
     }
+    Optional({"margin_m"});  // print margin (meshsteer synth's board.yaml): no geometry
     for (const auto& [key, value] : kv_) {
       if (!used_.count(key)) {
         ThrowInputError(source_, value.second,
@@ -150,6 +153,16 @@ class BoardBuilder {
     if (l == "1" || l == "true" || l == "yes") return true;
     if (l == "0" || l == "false" || l == "no") return false;
     ThrowInputError(source_, where_, "key '" + key + "': expected 0/1/true/false, found '" + v + "'");
+  }
+
+  // A dictionary name, or OpenCV's PREDEFINED_DICTIONARY_NAME number (meshsteer synth).
+  std::string DictionaryName(const std::string& v) {
+    if (v.empty() || !std::all_of(v.begin(), v.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); }))
+      return v;
+    const int index = ParseInt(v, "dictionary");
+    for (const DictionaryInfo& d : kDictionaries)
+      if (d.index == index) return d.name;
+    ThrowInputError(source_, where_, "key 'dictionary': no OpenCV dictionary number " + v);
   }
 
   std::string source_;
@@ -376,7 +389,7 @@ Board ReadBoardFile(const std::string& path) {
     }
     const std::string key = Lower(Trim(line.substr(0, colon)));
     const std::string value = line.substr(colon + 1);
-    if (key == "type" || key == "target_type") {
+    if (key == "type" || key == "target_type" || key == "kind") {
       if (!kind.empty()) ThrowInputError(path, AtLine(n), "board type given twice");
       kind = Trim(value);
       kind_where = AtLine(n);

@@ -7,12 +7,14 @@
 #include <apriltag/tag36h11.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 
 namespace meshsteer::calib {
@@ -23,8 +25,11 @@ std::string BoardPrintOptions::Check() const {
   return "";
 }
 
-BoardPrintSummary WriteBoardPng(const std::string& path, const Board& board,
-                                const BoardPrintOptions& options) {
+namespace {
+
+// The board picture (grey, 8 bit, white margin) and its sizes.
+cv::Mat RenderBoard(const std::string& path, const Board& board, const BoardPrintOptions& options,
+                    BoardPrintSummary* summary) {
   std::string why = board.Check();
   if (!why.empty()) ThrowInputError(board.name, "", "invalid board: " + why);
   why = options.Check();
@@ -33,7 +38,7 @@ BoardPrintSummary WriteBoardPng(const std::string& path, const Board& board,
   double x0, x1, y0, y1;
   board.Extent(&x0, &x1, &y0, &y1);
   const double w_m = x1 - x0 + 2 * options.margin_m, h_m = y1 - y0 + 2 * options.margin_m;
-  BoardPrintSummary s;
+  BoardPrintSummary& s = *summary;
   s.width_px = static_cast<int>(std::lround(w_m * ppm));
   s.height_px = static_cast<int>(std::lround(h_m * ppm));
   if (s.width_px > 40000 || s.height_px > 40000)
@@ -93,7 +98,8 @@ BoardPrintSummary WriteBoardPng(const std::string& path, const Board& board,
             for (int j = 0; j < tag->width; ++j)
               if (tag->buf[i * tag->stride + j] < 128)
                 fill(left + j * cell, y0 + top + i * cell, left + (j + 1) * cell, y0 + top + (i + 1) * cell);
-          image_u8_destroy(tag);
+          free(tag->buf);  // image_u8_destroy() is not exported by Debian's libapriltag 3.3
+          free(tag);
         }
       }
       if (board.family == "tag36h11") tag36h11_destroy(fam);
@@ -103,6 +109,15 @@ BoardPrintSummary WriteBoardPng(const std::string& path, const Board& board,
       break;
     }
   }
+  return img;
+}
+
+}  // namespace
+
+BoardPrintSummary WriteBoardPng(const std::string& path, const Board& board,
+                                const BoardPrintOptions& options) {
+  BoardPrintSummary s;
+  const cv::Mat img = RenderBoard(path, board, options, &s);
   // Atomic: write a temporary PNG, then rename.
   const std::string tmp = path + ".partial.png";
   bool ok = false;
@@ -118,6 +133,69 @@ BoardPrintSummary WriteBoardPng(const std::string& path, const Board& board,
   }
   std::filesystem::rename(tmp, path, ec);
   if (ec) ThrowInputError(path, "", "cannot write the PNG (" + ec.message() + ")");
+  return s;
+}
+
+std::string MakeBoardPdf(const std::vector<unsigned char>& jpeg, int width_px, int height_px,
+                         double width_pt, double height_pt) {
+  MESHSTEER_CHECK(width_px > 0 && height_px > 0 && width_pt > 0 && height_pt > 0);
+  std::ostringstream num;
+  num.setf(std::ios::fixed);
+  num.precision(4);
+  num << width_pt << " " << height_pt;
+  const std::string size = num.str();
+  // Scale the unit square the image occupies to the page: [w 0 0 h 0 0] cm.
+  const std::string content = "q " + size.substr(0, size.find(' ')) + " 0 0 " +
+                              size.substr(size.find(' ') + 1) + " 0 0 cm /Im0 Do Q\n";
+  std::string pdf = "%PDF-1.4\n%\xE2\xE3\xCF\xD3\n";
+  std::vector<std::size_t> offsets;
+  auto object = [&](const std::string& body) {
+    offsets.push_back(pdf.size());
+    pdf += std::to_string(offsets.size()) + " 0 obj\n" + body + "\nendobj\n";
+  };
+  object("<< /Type /Catalog /Pages 2 0 R >>");
+  object("<< /Type /Pages /Kids [3 0 R] /Count 1 >>");
+  object("<< /Type /Page /Parent 2 0 R /MediaBox [0 0 " + size +
+         "] /Resources << /XObject << /Im0 4 0 R >> >> /Contents 5 0 R >>");
+  object("<< /Type /XObject /Subtype /Image /Width " + std::to_string(width_px) + " /Height " +
+         std::to_string(height_px) +
+         " /ColorSpace /DeviceGray /BitsPerComponent 8 /Filter /DCTDecode /Length " +
+         std::to_string(jpeg.size()) + " >>\nstream\n" +
+         std::string(jpeg.begin(), jpeg.end()) + "\nendstream");
+  object("<< /Length " + std::to_string(content.size()) + " >>\nstream\n" + content +
+         "endstream");
+  const std::size_t xref = pdf.size();
+  pdf += "xref\n0 " + std::to_string(offsets.size() + 1) + "\n0000000000 65535 f \n";
+  for (std::size_t o : offsets) {
+    char line[32];
+    std::snprintf(line, sizeof line, "%010zu 00000 n \n", o);
+    pdf += line;
+  }
+  pdf += "trailer\n<< /Size " + std::to_string(offsets.size() + 1) +
+         " /Root 1 0 R >>\nstartxref\n" + std::to_string(xref) + "\n%%EOF\n";
+  return pdf;
+}
+
+BoardPrintSummary WriteBoardPdf(const std::string& path, const Board& board,
+                                const BoardPrintOptions& options) {
+  BoardPrintSummary s;
+  const cv::Mat img = RenderBoard(path, board, options, &s);
+  std::vector<unsigned char> jpeg;
+  bool ok = false;
+  try {
+    // Quality 100: a black and white pattern rings visibly at lower qualities.
+    ok = cv::imencode(".jpg", img, jpeg, {cv::IMWRITE_JPEG_QUALITY, 100});
+  } catch (const cv::Exception&) {
+    ok = false;
+  }
+  if (!ok || jpeg.empty()) ThrowInputError(path, "", "cannot encode the board picture as JPEG");
+  // 1 pt = 1/72 inch: the page is the board's true size.
+  const double to_pt = 72.0 / 0.0254;
+  const std::string pdf = MakeBoardPdf(jpeg, s.width_px, s.height_px, s.width_m * to_pt,
+                                       s.height_m * to_pt);
+  AtomicOutputFile out(path);
+  out.stream().write(pdf.data(), static_cast<std::streamsize>(pdf.size()));
+  out.Commit();
   return s;
 }
 

@@ -28,6 +28,29 @@ TEST(BoardTest, ParsesInlineSpecs) {
   EXPECT_DOUBLE_EQ(a.tag_m, 0.088);
 }
 
+// The board.yaml that `meshsteer synth` writes (samples/scene) reads as a board file.
+TEST(BoardTest, ReadsSynthSceneBoardFiles) {
+  testing::TempDir dir;
+  std::ofstream(dir / "charuco.yaml") << "# board.yaml (meshsteer synth)\nkind: charuco\nsquares_x: 6\n"
+                                         "squares_y: 8\nsquare_m: 0.09\nmarker_m: 0.07\n"
+                                         "dictionary: 0   # cv::aruco id\nlayout: opencv-4.6\nmargin_m: 0.03\n";
+  const Board ch = ReadBoardFile((dir / "charuco.yaml").string());
+  EXPECT_EQ(ch.kind, BoardKind::kCharuco);
+  EXPECT_EQ(ch.squares_x, 6);
+  EXPECT_EQ(ch.dictionary, "DICT_4X4_50");
+  EXPECT_FALSE(ch.legacy);
+  std::ofstream(dir / "grid.yaml") << "kind: aprilgrid\nfamily: tag36h11\ncols: 6\nrows: 6\ntag_size_m: 0.088\n"
+                                      "spacing_ratio: 0.3\nfirst_id: 0\nmargin_m: 0.03\n";
+  const Board a = ReadBoardFile((dir / "grid.yaml").string());
+  EXPECT_EQ(a.kind, BoardKind::kAprilGrid);
+  EXPECT_DOUBLE_EQ(a.tag_m, 0.088);
+  std::ofstream(dir / "chess.yaml") << "kind: chessboard\ninner_cols: 9\ninner_rows: 6\nsquare_m: 0.08\n";
+  EXPECT_EQ(ReadBoardFile((dir / "chess.yaml").string()).NumPoints(), 54);
+  std::ofstream(dir / "bad.yaml") << "kind: charuco\nsquares_x: 6\nsquares_y: 8\nsquare_m: 0.09\n"
+                                     "marker_m: 0.07\ndictionary: 99\n";
+  EXPECT_INPUT_ERROR(ReadBoardFile((dir / "bad.yaml").string()), "no OpenCV dictionary number 99");
+}
+
 TEST(BoardTest, GeometryFollowsToolboxConventions) {
   const Board c = ParseBoardSpec("chessboard:cols=4,rows=3,square=0.1");
   const Eigen::Matrix3Xd p = c.PointsInBoard();

@@ -123,6 +123,7 @@ struct Bundle {
   std::vector<Camera::Params> intrinsics;  // per group
   std::vector<bool> group_fixed;
   std::vector<int> fixed_params;  // indices (0..8) held constant in every free group
+  std::vector<std::vector<int>> group_fixed_params;  // more, per group (may be empty)
   bool equal_focal = false;
   std::vector<Pose6> cam_from_world;
   std::vector<int> camera_group;
@@ -185,6 +186,9 @@ void SolveOnce(Bundle* b, ceres::LossFunction* loss_prototype_scale_or_null, dou
       problem->SetParameterBlockConstant(b->intrinsics[g].data());
     } else {
       std::vector<int> fixed = b->fixed_params;
+      if (g < static_cast<int>(b->group_fixed_params.size()))
+        for (int i : b->group_fixed_params[g])
+          if (std::find(fixed.begin(), fixed.end(), i) == fixed.end()) fixed.push_back(i);
       if (b->equal_focal && std::find(fixed.begin(), fixed.end(), 1) == fixed.end()) fixed.push_back(1);
       if (!fixed.empty()) {
         problem->SetManifold(b->intrinsics[g].data(), new ceres::SubsetManifold(9, fixed));
@@ -362,17 +366,35 @@ bool SolvePnp(const ViewData& d, const Camera& camera, Rigid3* cam_from_board, d
   } catch (const cv::Exception&) {
     return false;
   }
-  *cam_from_board = FromRvecTvec(rvec, tvec);
-  // Robust figure (outlier corners must not reject a view): the median residual norm.
+  // Outlier corners (a wrong sub-pixel peak, a mis-decoded tag) pull the pose away: refit on
+  // the corners within max(2 px, 5 x median residual) until the inlier set stops changing.
   std::vector<double> norms;
-  for (std::size_t i = 0; i < d.object.size(); ++i) {
-    const Eigen::Vector3d x(d.object[i].x, d.object[i].y, d.object[i].z);
-    const auto px = camera.Project(*cam_from_board * x);
-    if (!px) return false;
-    norms.push_back((*px - Eigen::Vector2d(d.image[i].x, d.image[i].y)).norm());
+  std::size_t num_inliers = d.object.size();
+  for (int round = 0; round < 4; ++round) {
+    *cam_from_board = FromRvecTvec(rvec, tvec);
+    norms.clear();
+    for (std::size_t i = 0; i < d.object.size(); ++i) {
+      const Eigen::Vector3d x(d.object[i].x, d.object[i].y, d.object[i].z);
+      const auto px = camera.Project(*cam_from_board * x);
+      if (!px) return false;
+      norms.push_back((*px - Eigen::Vector2d(d.image[i].x, d.image[i].y)).norm());
+    }
+    const double threshold = std::max(2.0, 5 * Median(norms));
+    std::vector<cv::Point3f> obj;
+    std::vector<cv::Point2f> img;
+    for (std::size_t i = 0; i < norms.size(); ++i)
+      if (norms[i] <= threshold) obj.push_back(d.object[i]), img.push_back(d.image[i]);
+    if (obj.size() == num_inliers || obj.size() < 6) break;
+    num_inliers = obj.size();
+    try {
+      if (!cv::solvePnP(obj, img, k, dist, rvec, tvec, false, cv::SOLVEPNP_IPPE)) return false;
+      cv::solvePnPRefineLM(obj, img, k, dist, rvec, tvec);
+    } catch (const cv::Exception&) {
+      return false;
+    }
   }
-  std::nth_element(norms.begin(), norms.begin() + norms.size() / 2, norms.end());
-  *rms_px = norms[norms.size() / 2];
+  // Robust figure (outlier corners must not reject a view): the median residual norm.
+  *rms_px = Median(norms);
   return std::isfinite(*rms_px) && cam_from_board->translation.z() > 0;
 }
 
@@ -473,6 +495,8 @@ std::string IntrinsicsOptions::Check() const {
   if (max_iterations < 1) why << "max_iterations must be >= 1; ";
   if (num_threads < 1) why << "num_threads must be >= 1; ";
   if (!(min_tilt_deg >= 0 && min_tilt_deg < 90)) why << "min_tilt_deg must be in [0, 90); ";
+  if (!(k3_min_coverage >= 0 && k3_min_coverage <= 1)) why << "k3_min_coverage must be in [0, 1]; ";
+  if (k3_min_views < 0) why << "k3_min_views must be >= 0; ";
   std::string s = why.str();
   if (!s.empty()) s.resize(s.size() - 2);
   return s;
@@ -486,6 +510,7 @@ std::string RigOptions::Check() const {
   if (!(pair_inlier_rotation_deg > 0)) why << "pair_inlier_rotation_deg must be positive; ";
   if (!(pair_inlier_translation_ratio > 0)) why << "pair_inlier_translation_ratio must be positive; ";
   if (max_frames < 1) why << "max_frames must be >= 1; ";
+  if (max_single_views < 0) why << "max_single_views must be >= 0; ";
   for (double s : anneal_scales_px)
     if (!(s > 0)) why << "anneal scales must be positive; ";
   if (!(outlier_sigmas > 0)) why << "outlier_sigmas must be positive; ";
@@ -563,6 +588,17 @@ IntrinsicsSummary CalibrateIntrinsics(const IntrinsicsOptions& options, const Bo
   std::vector<ViewData> views;
   for (int i : chosen) views.push_back(usable[i]);
   s.num_views_used = static_cast<int>(views.size());
+  {
+    std::set<int> cells;
+    for (const ViewData& d : views)
+      for (const cv::Point2f& p : d.image)
+        cells.insert(std::clamp(static_cast<int>(6 * p.y / h), 0, 5) * 8 +
+                     std::clamp(static_cast<int>(8 * p.x / w), 0, 7));
+    s.coverage = cells.size() / 48.0;
+  }
+  const bool fixed_known = camera.fix_intrinsics && camera.known_intrinsics.has_value();
+  s.k3_estimated = options.estimate_k3 && !fixed_known && s.coverage >= options.k3_min_coverage &&
+                   s.num_views_used >= options.k3_min_views;
 
   // Initialiser.
   std::vector<std::vector<cv::Point3f>> obj;
@@ -573,7 +609,7 @@ IntrinsicsSummary CalibrateIntrinsics(const IntrinsicsOptions& options, const Bo
   int flags = 0;
   if (!options.estimate_principal_point) flags |= cv::CALIB_FIX_PRINCIPAL_POINT;
   if (!options.estimate_tangential) flags |= cv::CALIB_ZERO_TANGENT_DIST;
-  if (!options.estimate_k3) flags |= cv::CALIB_FIX_K3;
+  if (!s.k3_estimated) flags |= cv::CALIB_FIX_K3;
   if (options.equal_focal_lengths) flags |= cv::CALIB_FIX_ASPECT_RATIO;
   if (camera.known_intrinsics) {
     k = CameraMatrixCv(*camera.known_intrinsics);
@@ -605,7 +641,7 @@ IntrinsicsSummary CalibrateIntrinsics(const IntrinsicsOptions& options, const Bo
   b.group_fixed = {camera.fix_intrinsics && camera.known_intrinsics.has_value()};
   if (!options.estimate_principal_point) b.fixed_params.insert(b.fixed_params.end(), {2, 3});
   if (!options.estimate_tangential) b.fixed_params.insert(b.fixed_params.end(), {6, 7});
-  if (!options.estimate_k3) b.fixed_params.push_back(8);
+  if (!s.k3_estimated) b.fixed_params.push_back(8);
   b.equal_focal = options.equal_focal_lengths;
   b.cam_from_world = {ToPose6(Rigid3::Identity())};
   b.camera_group = {0};
@@ -652,6 +688,12 @@ IntrinsicsSummary CalibrateIntrinsics(const IntrinsicsOptions& options, const Bo
   if (s.num_views_used < 10) {
     s.warnings.push_back(cam + "only " + std::to_string(s.num_views_used) +
                          " views used for intrinsics; 15 or more spread over the image are recommended");
+  }
+  if (options.estimate_k3 && !s.k3_estimated && !fixed_known) {
+    s.warnings.push_back(cam + "k3 held at " + Fmt(s.camera.params()[8], 3) + ": the views cover " +
+                         Fmt(100 * s.coverage, 0) + " % of the image in " + std::to_string(s.num_views_used) +
+                         " views (k3 needs " + Fmt(100 * options.k3_min_coverage, 0) + " % and " +
+                         std::to_string(options.k3_min_views) + " views)");
   }
   if (!r.covariance_ok) s.warnings.push_back(cam + "parameter uncertainties could not be computed");
   if (!r.converged) s.warnings.push_back(cam + "the refinement did not converge");
@@ -739,7 +781,19 @@ void BoardRigidityError(const CameraRig& rig, const Board& board,
     ViewDetection fake;
     fake.detection.point_ids = ids;
     if (!SpansPlane(fake, points, board.FeatureSize())) continue;
-    for (double r : RigidFitResiduals(from, to)) {
+    // A corner detected wrongly in one camera triangulates off the board: trim residuals
+    // over 4 x the frame's median once and refit (the board's shape is what is measured).
+    std::vector<double> res = RigidFitResiduals(from, to);
+    const double trim = 4 * Median(res);
+    std::vector<int> keep;
+    for (std::size_t i = 0; i < res.size(); ++i)
+      if (res[i] <= trim) keep.push_back(static_cast<int>(i));
+    if (keep.size() < res.size() && keep.size() >= 4) {
+      Eigen::Matrix3Xd f2(3, keep.size()), t2(3, keep.size());
+      for (std::size_t i = 0; i < keep.size(); ++i) f2.col(i) = from.col(keep[i]), t2.col(i) = to.col(keep[i]);
+      res = RigidFitResiduals(f2, t2);
+    }
+    for (double r : res) {
       sse += r * r;
       worst = std::max(worst, r);
       ++n;
@@ -986,6 +1040,17 @@ RigSummary CalibrateRig(const RigOptions& options, const Board& board,
     for (int c = 0; c < nc; ++c)
       for (std::int64_t f : s.cameras[c].intrinsics.used_frames)
         if (pnp[c].count(f) || options.share_intrinsics) chosen.insert(f);
+    // Views only one camera saw still measure that camera's intrinsics (and so the scale of
+    // the rig): more of them, spread evenly over the video.
+    if (options.max_single_views > 0) {
+      for (int c = 0; c < nc; ++c) {
+        std::vector<std::int64_t> single;
+        for (const auto& [f, po] : pnp[c])
+          if (frame_count[f] == 1 && !chosen.count(f)) single.push_back(f);
+        const double step = std::max(1.0, double(single.size()) / options.max_single_views);
+        for (double i = 0; i < single.size(); i += step) chosen.insert(single[static_cast<std::size_t>(i)]);
+      }
+    }
   }
   // Remove frames nobody has a PnP pose for (pooled frame indices of shared intrinsics).
   for (auto it = chosen.begin(); it != chosen.end();) {
@@ -1004,6 +1069,9 @@ RigSummary CalibrateRig(const RigOptions& options, const Board& board,
   if (!io.estimate_principal_point) b.fixed_params.insert(b.fixed_params.end(), {2, 3});
   if (!io.estimate_tangential) b.fixed_params.insert(b.fixed_params.end(), {6, 7});
   if (!io.estimate_k3) b.fixed_params.push_back(8);
+  b.group_fixed_params.assign(groups, {});
+  for (int g = 0; g < groups; ++g)
+    if (!s.cameras[options.share_intrinsics ? 0 : g].intrinsics.k3_estimated) b.group_fixed_params[g] = {8};
   b.equal_focal = io.equal_focal_lengths;
   for (int c = 0; c < nc; ++c) {
     b.cam_from_world.push_back(ToPose6(cam_from_world[c]));

@@ -67,6 +67,12 @@ struct IntrinsicsOptions {
   bool estimate_tangential = true;  // p1 p2
   bool estimate_k3 = true;
   bool equal_focal_lengths = false;  // fx = fy (square pixels)
+  // k3 only matters far from the centre: with estimate_k3 it is still held at 0 when the used
+  // views' corners cover less than this fraction of the image (8 x 6 cells) or there are fewer
+  // views than k3_min_views (k2 and k3 then trade off against each other and the focal length;
+  // seen on 640 x 360 renders with 15-30 % coverage: k2 = -1.4, k3 = 10; docs/calibration.md).
+  double k3_min_coverage = 0.5;
+  int k3_min_views = 10;
 
   // View selection: at most this many views (farthest-point sampling over board position,
   // apparent size and tilt); 0 = all views.
@@ -108,6 +114,8 @@ struct IntrinsicsSummary {
   double min_depth_m = 0, max_depth_m = 0;  // board centre depth over used views
   double max_tilt_deg = 0;
   bool focal_observable = true;
+  bool k3_estimated = false;   // false: held at its start value (see k3_min_coverage)
+  double coverage = 0;         // of the used views' corners, 8 x 6 cells
   std::vector<std::string> warnings;
   double time_s = 0;
 };
@@ -144,6 +152,10 @@ struct RigOptions {
   // Joint bundle adjustment: at most this many frames (frames seen by several cameras first,
   // spread evenly; plus the views each camera's intrinsics used when refining intrinsics).
   int max_frames = 300;
+  // With refine_intrinsics, also up to this many frames per camera that only it saw (spread
+  // evenly): they constrain its intrinsics, on which the rig's scale rests (AprilGrid preset
+  // geometry at 2.5 m: focal error 0.084 % -> 0.064 %, docs/calibration.md).
+  int max_single_views = 150;
   std::vector<double> anneal_scales_px = {8.0, 4.0, 2.0, 1.0};
   double outlier_sigmas = 4.0;
   double outlier_min_px = 1.0;
@@ -195,7 +207,8 @@ struct RigSummary {
   int num_outliers = 0;
   double initial_rms_px = 0;      // before the bundle adjustment (inliers of the final set)
   // Board rigidity: board corners triangulated from the calibrated rig (frames seen by two or
-  // more cameras) against the board's known geometry after a rigid fit, millimetres.
+  // more cameras) against the board's known geometry after a rigid fit, millimetres. Per frame,
+  // corners reprojecting over 3 px or fitting worse than 4 x the frame's median are dropped.
   double rigidity_rms_mm = -1;    // -1 if no frame was seen by two cameras
   double rigidity_max_mm = -1;
   int rigidity_frames = 0;

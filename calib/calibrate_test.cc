@@ -11,6 +11,7 @@
 #include <random>
 
 #include "calib/board_detect.h"
+#include "calib/opencv_baseline.h"
 #include "core/error.h"
 #include "tests/testing/testing.h"
 
@@ -117,72 +118,6 @@ Errors Compare(const CameraRig& truth, const CameraRig& est) {
   return e;
 }
 
-// OpenCV baseline: calibrateCamera per camera, stereoCalibrate (fixed intrinsics) between
-// cameras c-1 and c, chained from camera 0.
-CameraRig OpenCvBaseline(const Board& board, const std::vector<CameraDetections>& cams) {
-  const Eigen::Matrix3Xd points = board.PointsInBoard();
-  CameraRig rig;
-  std::vector<cv::Mat> ks, ds;
-  for (const CameraDetections& c : cams) {
-    std::vector<std::vector<cv::Point3f>> obj;
-    std::vector<std::vector<cv::Point2f>> img;
-    for (const ViewDetection& v : c.views) {
-      obj.emplace_back();
-      img.emplace_back();
-      for (int i = 0; i < v.detection.size(); ++i) {
-        const Eigen::Vector3d p = points.col(v.detection.point_ids[i]);
-        obj.back().emplace_back(p.x(), p.y(), 0);
-        img.back().emplace_back(v.detection.pixels_px[i].x(), v.detection.pixels_px[i].y());
-      }
-    }
-    cv::Mat k = cv::Mat::eye(3, 3, CV_64F), d;
-    std::vector<cv::Mat> rv, tv;
-    cv::calibrateCamera(obj, img, cv::Size(c.image_width_px, c.image_height_px), k, d, rv, tv);
-    ks.push_back(k);
-    ds.push_back(d);
-    Eigen::Matrix3d ke;
-    cv::cv2eigen(k, ke);
-    Eigen::Matrix<double, 5, 1> de;
-    for (int i = 0; i < 5; ++i) de[i] = d.at<double>(i);
-    rig.cameras.push_back({c.name, Camera::FromOpenCv(c.image_width_px, c.image_height_px, ke, de), Rigid3()});
-  }
-  for (std::size_t c = 1; c < cams.size(); ++c) {
-    std::map<std::int64_t, const ViewDetection*> prev;
-    for (const ViewDetection& v : cams[c - 1].views) prev[v.frame_index] = &v;
-    std::vector<std::vector<cv::Point3f>> obj;
-    std::vector<std::vector<cv::Point2f>> ia, ib;
-    for (const ViewDetection& v : cams[c].views) {
-      auto it = prev.find(v.frame_index);
-      if (it == prev.end()) continue;
-      std::map<int, Eigen::Vector2d> a;
-      for (int i = 0; i < it->second->detection.size(); ++i)
-        a[it->second->detection.point_ids[i]] = it->second->detection.pixels_px[i];
-      std::vector<cv::Point3f> o;
-      std::vector<cv::Point2f> pa, pb;
-      for (int i = 0; i < v.detection.size(); ++i) {
-        auto j = a.find(v.detection.point_ids[i]);
-        if (j == a.end()) continue;
-        const Eigen::Vector3d p = points.col(v.detection.point_ids[i]);
-        o.emplace_back(p.x(), p.y(), 0);
-        pa.emplace_back(j->second.x(), j->second.y());
-        pb.emplace_back(v.detection.pixels_px[i].x(), v.detection.pixels_px[i].y());
-      }
-      if (o.size() < 8) continue;
-      obj.push_back(o), ia.push_back(pa), ib.push_back(pb);
-    }
-    cv::Mat r, t, e, f;
-    cv::stereoCalibrate(obj, ia, ib, ks[c - 1], ds[c - 1], ks[c], ds[c],
-                        cv::Size(cams[c].image_width_px, cams[c].image_height_px), r, t, e, f,
-                        cv::CALIB_FIX_INTRINSIC);
-    Eigen::Matrix3d re;
-    Eigen::Vector3d te;
-    cv::cv2eigen(r, re);
-    cv::cv2eigen(t, te);
-    rig.cameras[c].cam_from_world = Rigid3(Eigen::Quaterniond(re).normalized(), te) * rig.cameras[c - 1].cam_from_world;
-  }
-  return rig;
-}
-
 const char* kGrid = "aprilgrid:rows=6,cols=6,tag=0.088,spacing=0.3,family=tag36h11";
 
 void RunSynthetic(int num_cameras, double outliers, const char* label) {
@@ -193,7 +128,9 @@ void RunSynthetic(int num_cameras, double outliers, const char* label) {
   const RigSummary s = CalibrateRig(options, board, syn.detections);
   ASSERT_TRUE(s.success) << s.message;
   const Errors e = Compare(syn.truth, s.rig);
-  const CameraRig cv_rig = OpenCvBaseline(board, syn.detections);
+  const OpenCvBaselineSummary baseline = OpenCvBaseline(board, syn.detections);
+  ASSERT_TRUE(baseline.success) << baseline.message;
+  const CameraRig& cv_rig = baseline.rig;
   const Errors b = Compare(syn.truth, cv_rig);
   // Board poses of the baseline are unknown; its RMS is OpenCV's per-camera figure.
   std::cout << "[figures] " << label << ": meshsteer RMS " << s.rms_px << " px (noise " << noise

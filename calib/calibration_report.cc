@@ -1,5 +1,6 @@
 #include "calib/calibration_report.h"
 
+#include <cctype>
 #include <filesystem>
 #include <iomanip>
 #include <opencv2/imgcodecs.hpp>
@@ -74,6 +75,78 @@ std::string FormatReport(const RigSummary& s, const Board& board) {
   return o.str();
 }
 
+namespace {
+
+std::string SafeName(std::string name) {
+  for (char& ch : name)
+    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '-' && ch != '_') ch = '_';
+  return name;
+}
+
+}  // namespace
+
+std::string FormatReportMarkdown(const RigSummary& s, const Board& board) {
+  std::ostringstream o;
+  o << std::fixed;
+  o << "# meshsteer calibration report\n\n";
+  o << "Board `" << board.ToSpec() << "`. Result: **" << (s.success ? "success" : "FAILED") << "** - "
+    << s.message << ".\n\n";
+  o << "## Rig\n\n";
+  if (s.rigidity_rms_mm >= 0) {
+    o << std::setprecision(2) << "- **Board rigidity error: " << s.rigidity_rms_mm << " mm RMS** ("
+      << s.rigidity_max_mm << " mm max, " << s.rigidity_frames
+      << " frames): board corners triangulated from the calibrated rig against the board's "
+         "true shape.\n";
+  } else {
+    o << "- Board rigidity error: not measured (no frame was seen by two cameras).\n";
+  }
+  o << std::setprecision(3) << "- Reprojection RMS " << s.rms_px << " px over " << s.num_points_in_bundle
+    << " corners in " << s.num_frames_in_bundle << " frames (" << s.num_outliers
+    << " rejected as outliers; " << s.initial_rms_px << " px before the joint adjustment).\n\n";
+  o << "## Warnings\n\n";
+  if (s.warnings.empty()) o << "None.\n";
+  for (const std::string& w : s.warnings) o << "- " << w << "\n";
+  o << "\n## Cameras\n\n";
+  o << "| camera | RMS px | views (found / searched) | in adjustment | corners | rejected | coverage "
+       "| fx px | fy px | cx px | cy px | depth m | max tilt deg | intrinsics |\n";
+  o << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (std::size_t c = 0; c < s.cameras.size(); ++c) {
+    const CameraReport& cr = s.cameras[c];
+    o << "| " << cr.name << " | " << std::setprecision(3) << cr.rms_px << " | " << cr.num_views << " / "
+      << cr.num_frames_searched << " | " << cr.num_views_in_bundle << " | " << cr.num_points_in_bundle
+      << " | " << cr.num_outliers << " | " << std::setprecision(0) << 100 * cr.coverage << " % | ";
+    if (c < s.rig.cameras.size()) {
+      const Camera& cam = s.rig.cameras[c].camera;
+      o << std::setprecision(2) << cam.fx() << " +- " << cr.stddev[0] << " | " << cam.fy() << " +- "
+        << cr.stddev[1] << " | " << cam.cx() << " +- " << cr.stddev[2] << " | " << cam.cy() << " +- "
+        << cr.stddev[3] << " | ";
+    } else {
+      o << "- | - | - | - | ";
+    }
+    o << std::setprecision(2) << cr.min_depth_m << " - " << cr.max_depth_m << " | " << std::setprecision(1)
+      << cr.intrinsics.max_tilt_deg << " | "
+      << (cr.intrinsics_refined_in_bundle ? "refined jointly" : "per-camera stage") << " |\n";
+  }
+  if (!s.pairs.empty()) {
+    o << "\n## Camera pairs\n\n| pair | shared views | consistent | spanning tree | spread deg | "
+         "spread mm | baseline mm | rigidity mm |\n|---|---|---|---|---|---|---|---|\n";
+    for (const PairReport& p : s.pairs) {
+      o << "| " << s.cameras[p.camera_a].name << " - " << s.cameras[p.camera_b].name << " | "
+        << p.shared_views << " | " << p.inlier_views << " | " << (p.in_spanning_tree ? "yes" : "no")
+        << " | " << std::setprecision(3) << p.spread_rotation_deg << " | " << std::setprecision(1)
+        << p.spread_translation_mm << " | " << 1000 * p.baseline_m << " | ";
+      if (p.rigidity_rms_mm >= 0) o << std::setprecision(2) << p.rigidity_rms_mm;
+      else o << "-";
+      o << " |\n";
+    }
+  }
+  o << "\n## Coverage\n\nWhere in each image the board's corners were detected (8 x 6 cells).\n\n";
+  for (const CameraReport& cr : s.cameras)
+    o << "![" << cr.name << "](coverage_" << SafeName(cr.name) << ".png)\n";
+  o << "\n## Full text report\n\n```\n" << FormatReport(s, board) << "```\n";
+  return o.str();
+}
+
 void WriteReport(const std::string& dir, const RigSummary& s, const Board& board) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -81,6 +154,11 @@ void WriteReport(const std::string& dir, const RigSummary& s, const Board& board
   {
     AtomicOutputFile out((std::filesystem::path(dir) / "report.txt").string());
     out.stream() << FormatReport(s, board);
+    out.Commit();
+  }
+  {
+    AtomicOutputFile out((std::filesystem::path(dir) / "report.md").string());
+    out.stream() << FormatReportMarkdown(s, board);
     out.Commit();
   }
   for (std::size_t c = 0; c < s.cameras.size() && c < s.rig.cameras.size(); ++c) {
@@ -98,10 +176,8 @@ void WriteReport(const std::string& dir, const RigSummary& s, const Board& board
     std::ostringstream label;
     label << cr.name << ": " << cr.points_px.cols() << " corners, coverage " << static_cast<int>(100 * cr.coverage) << " %";
     cv::putText(img, label.str(), {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1);
-    std::string name = cr.name;
-    for (char& ch : name)
-      if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '-' && ch != '_') ch = '_';
-    const std::string path = (std::filesystem::path(dir) / ("coverage_" + name + ".png")).string();
+    const std::string path =
+        (std::filesystem::path(dir) / ("coverage_" + SafeName(cr.name) + ".png")).string();
     bool ok = false;
     try {
       ok = cv::imwrite(path, img);

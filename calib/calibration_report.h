@@ -15,7 +15,11 @@ namespace meshsteer::calib {
 // mm; warnings in plain words.
 std::string FormatReport(const RigSummary& summary, const Board& board);
 
-// Writes DIR/report.txt and DIR/coverage_<camera>.png (every detected corner drawn over the
+// The same as Markdown (report.md): the rig figures and warnings first, tables per camera and
+// pair, the coverage pictures, then the text report.
+std::string FormatReportMarkdown(const RigSummary& summary, const Board& board);
+
+// Writes DIR/report.txt, DIR/report.md and DIR/coverage_<camera>.png (every detected corner drawn over the
 // image area, with the 8 x 6 cells that count for coverage). Creates DIR if needed;
 // InputError if it cannot be written.
 void WriteReport(const std::string& dir, const RigSummary& summary, const Board& board);
