@@ -1,15 +1,24 @@
 # apps: the meshsteer program. main.cc parses the command line; each command is a function.
 meshsteer_add_library(meshsteer_commands
   SRCS
+    board.cc
+    calibrate.cc
+    animate.cc
+    command_util.cc
     convert.cc
     demo.cc
+    detect.cc
     eval.cc
     file_kind.cc
     info.cc
+    markers_from_mesh.cc
+    mesh_pictures.cc
     progress_bar.cc
     synth.cc
+    train.cc
   DEPS meshsteer_marker_formats meshsteer_mesh_io meshsteer_evaluation meshsteer_calib
-       meshsteer_sample_data meshsteer_scene)
+       meshsteer_sample_data meshsteer_scene meshsteer_transfer meshsteer_transfer_heldout
+       meshsteer_render meshsteer_capture meshsteer_detect opencv_core opencv_imgproc opencv_imgcodecs)
 
 meshsteer_add_executable(meshsteer SRCS main.cc DEPS meshsteer_commands CLI11::CLI11)
 
@@ -17,4 +26,32 @@ meshsteer_add_test(apps_commands_test SRCS commands_test.cc DEPS meshsteer_comma
 if(TARGET apps_commands_test)
   target_compile_definitions(apps_commands_test PRIVATE MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")
   add_dependencies(apps_commands_test meshsteer)
+  # The whole demo and the rendered-video detection take minutes under the sanitizers: a
+  # second entry labelled slow runs them (the sanitizer run skips it; the normal suite runs all).
+  set_tests_properties(apps_commands_test PROPERTIES
+                       ENVIRONMENT "GTEST_FILTER=-Meshsteer.DemoWritesEveryFormatAndInfoReadsThem:Meshsteer.DetectFindsRenderedTagsAtTheirTrueCentres")
+  add_test(NAME apps_commands_pipeline_test COMMAND apps_commands_test
+           --gtest_filter=Meshsteer.DemoWritesEveryFormatAndInfoReadsThem:Meshsteer.DetectFindsRenderedTagsAtTheirTrueCentres)
+  set_tests_properties(apps_commands_pipeline_test PROPERTIES LABELS "slow" TIMEOUT 600)
 endif()
+
+# Calibration commands (issue 5): calibrate and board on small synthetic scenes (seconds).
+meshsteer_add_test(apps_calibrate_commands_test SRCS calibrate_commands_test.cc
+                   DEPS meshsteer_commands meshsteer_scene meshsteer_calib opencv_core
+                        opencv_imgcodecs opencv_videoio)
+if(TARGET apps_calibrate_commands_test)
+  target_compile_definitions(apps_calibrate_commands_test PRIVATE
+                             MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>"
+                             MESHSTEER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(apps_calibrate_commands_test meshsteer)
+endif()
+
+# Blender import of the outputs (skips where blender is not installed).
+meshsteer_add_test(apps_blender_import_test SRCS blender_import_test.cc)
+if(TARGET apps_blender_import_test)
+  target_compile_definitions(apps_blender_import_test PRIVATE
+    MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>"
+    MESHSTEER_BLENDER_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/testdata/blender_import_check.py")
+  add_dependencies(apps_blender_import_test meshsteer)
+endif()
+

@@ -50,8 +50,90 @@ struct EvalOptions {
   std::vector<int> marker_vertices;
   double noise_percent = 0.0;      // sigma per coordinate, % of the bounding-box diagonal
   unsigned seed = 1;
+  std::string spec;                // optional marker spec: names, graph (its vertices are the markers)
+  bool baselines_only = false;     // skip the part-based model
+  std::string up = "y";            // the mesh's up axis (model training)
+  // --truth/--pred with baselines: trained on this mesh sequence and its virtual markers at
+  // the spec's vertices (--spec), driven by `markers` (the motion that made --pred).
+  std::string baselines_from;
+  std::string markers;
+  MarkerReadOptions marker_read;
+  std::string model;               // seam edges from this model's parts
 };
 int RunEval(const EvalOptions& options, std::ostream& out);
+
+// Transfer back end (issue 4): train, animate, markers-from-mesh.
+struct TrainCommandOptions {
+  std::string mesh;        // mesh sequence (any mesh format)
+  std::string base_mesh;   // topology for .pc2 inputs
+  std::string markers;     // training markers (C3D/TRC/CSV/BVH/...)
+  MarkerReadOptions marker_read;
+  std::string spec;        // marker spec YAML
+  std::string output;      // model file
+  std::string report_dir;  // optional: pictures (PNG) and report.txt
+  bool synchronized = false;
+  std::string up = "y";    // mesh up axis: x, y, z, -x, -y, -z
+  std::string marker_axes;       // marker axes -> mesh axes, "A,B,C" (ParseMarkerAxes)
+  double marker_scale = 1.0;     // marker units -> mesh units
+  double marker_noise = 0.0;     // sigma per coordinate in mesh units; 0 = exact or estimated
+  // Overrides of the measured defaults (<= 0 / negative = keep the default).
+  int parts = 0;
+  int overlap_rings = -1;
+  int shape_modes = -1;
+  double beta = -1.0;
+  int iterations = -1;
+  double marker_weight = -1.0;
+  bool force = false;      // replace an existing model file
+};
+int RunTrain(const TrainCommandOptions& options, std::ostream& out);
+
+struct AnimateOptions {
+  std::string model;
+  std::string markers;
+  MarkerReadOptions marker_read;
+  std::string output;      // folder (obj/ply frames) or .glb / .pc2 file
+  std::string format;      // obj | ply | glb | pc2 (default: from the output path)
+  double marker_scale = 1.0;   // driving markers to mesh units (e.g. 1.22 / 1.28 for VHDC)
+  std::string marker_axes;     // marker axes -> mesh axes, "A,B,C" (ParseMarkerAxes)
+  std::string contact_sheet;   // optional PNG: a row of synthesised frames
+  double marker_noise = -1.0;  // sigma (mesh units) for the marker weight; < 0 = as trained
+  std::string reference_mesh;  // optional: a row of this sequence above (e.g. the training mesh)
+  int sheet_frames = 8;
+  bool auto_scale = false;     // scale so the reference edge matches the training mesh's
+  std::string first_last;      // optional frame range A-B of the marker file (1-based)
+  int use_marker_positions = -1;  // -1 as trained, 0 no, 1 yes
+  bool force = false;
+};
+int RunAnimate(const AnimateOptions& options, std::ostream& out);
+
+struct MarkersFromMeshOptions {
+  std::string mesh;
+  std::string base_mesh;
+  std::string spec;            // marker spec; or num_markers for farthest-point markers
+  int num_markers = 0;         // > 0 without spec: farthest-point sampled markers
+  std::string write_spec;      // with num_markers: write the generated spec here
+  std::string output;          // .c3d / .trc / .csv
+  double noise_percent = 0.0;  // Gaussian sigma per coordinate, % of the bounding-box diagonal
+  double noise_m = 0.0;        // the same in mesh units (alternative)
+  double dropout = 0.0;        // probability that a marker value is missing
+  double rate_hz = 0.0;        // frame rate when the mesh has none (default 30)
+  unsigned seed = 1;
+  bool force = false;
+};
+int RunMarkersFromMesh(const MarkersFromMeshOptions& options, std::ostream& out);
+
+// Front end (issue 6): 2D detections of AprilTags or colour markers.
+struct DetectCommandOptions {
+  std::vector<std::string> inputs;   // images, videos, image folders
+  std::string output;                // CSV
+  std::string family = "tag36h11";
+  std::vector<std::string> colours;  // NAME:HUE[:TOL]; non-empty = colour markers instead of tags
+  double decimate = 1.0;             // libapriltag quad_decimate (1: small, distant tags decode)
+  int max_hamming = 1;
+  bool force = false;
+};
+int RunDetect(const DetectCommandOptions& options, std::ostream& out);
+
 
 struct SynthOptions {
   bool list = false;
@@ -66,8 +148,36 @@ int RunSynth(const SynthOptions& options, std::ostream& out);
 
 struct DemoOptions {
   std::string output_dir = "demo_out";
+  bool formats_only = false;  // only the file-format round trip (seconds)
 };
 int RunDemo(const DemoOptions& options, std::ostream& out);
+
+// --- calibration (issue 5): apps/calibrate.cc, apps/board.cc ---
+struct CalibrateOptions {
+  std::string board;                 // board file or inline spec (calib/board.h)
+  std::vector<std::string> cameras;  // one video file or image folder per camera, in rig order
+  std::vector<std::string> names;    // camera names (default: the inputs' stems)
+  std::string output;                // rig file (YAML, calib/rig_io.h)
+  std::string report_dir;            // report.txt, report.md, coverage_<camera>.png
+  std::string anipose;               // aniposelib TOML (metres)
+  std::string intrinsics;            // known intrinsics: rig YAML or aniposelib TOML, by name
+  bool fix_intrinsics = false;       // keep the known intrinsics fixed
+  bool share_intrinsics = false;     // identical cameras: one set of intrinsics
+  bool board_on_floor = false;       // world = the board in the frame most cameras saw, z up
+  int max_frames = 600;              // frames searched per input (a longer video is strided)
+  int threads = 2;
+};
+int RunCalibrate(const CalibrateOptions& options, std::ostream& out);
+
+struct BoardCommandOptions {
+  std::string board;  // board file or inline spec
+  bool print = false;
+  std::string output;  // .png or .pdf (with print)
+  double dots_per_inch = 300;
+  double margin_m = 0.01;
+};
+int RunBoard(const BoardCommandOptions& options, std::ostream& out);
+// --- end calibration ---
 
 }  // namespace meshsteer
 

@@ -1,12 +1,21 @@
-// meshsteer demo: the built-in job that needs no input. For now it makes the built-in sample
-// (a bending tube animation with five markers), writes it in every writable format, reads each
-// file back and reports the round-trip error. Later stages extend it to the whole pipeline
-// (synthetic horse, cameras, calibration, tracking, transfer).
+// meshsteer demo: the built-in job that needs no input.
+//  1. Motion transfer on the synthetic horse, through the same code paths as a user's data
+//     (meshsteer synth / train / animate / eval): the procedural horse's gallop is the training
+//     mesh sequence, markers of a differently timed gallop train the frame fit, and the markers
+//     of a trot (whose true mesh is known) steer the model. Writes the trot animation (.glb and
+//     OBJ frames), a contact sheet (true trot above, synthesised below), the training report
+//     pictures and summary.txt with the errors against the truth beside the baselines.
+//  2. The built-in tube sample through every file format and back (round-trip errors).
+// Cameras, calibration and tracking join when the front end lands (issues 6 and 7).
 #include <chrono>
 #include <filesystem>
 #include <iomanip>
 
 #include "apps/commands.h"
+#include "core/atomic_file.h"
+#include "samples/scene/scene_options.h"
+#include "samples/scene/scene_writer.h"
+#include <sstream>
 #include "core/error.h"
 #include "samples/builtin/sample_data.h"
 #include "transfer/mesh_io.h"
@@ -23,6 +32,82 @@ double MaxMeshDifference(const MeshSequence& a, const MeshSequence& b) {
   return d;
 }
 
+// Writes a mesh-only scene of the procedural horse (a gallop preset variant).
+void WriteHorseScene(const std::string& dir, const std::string& style, int frames, double fps) {
+  scene::SceneOptions o = scene::PresetOptions("horse-gallop-mesh");
+  o.gait.style = style;
+  o.frames = frames;
+  o.fps = fps;
+  o.output.overwrite = true;
+  scene::WriteScene(o, dir);
+}
+
+// Runs one command with its output indented under the demo's.
+template <typename Options, typename Run>
+void Step(std::ostream& out, const std::string& title, const Options& options, Run run,
+          std::string* captured = nullptr) {
+  out << "\n== " << title << "\n" << std::flush;
+  std::ostringstream s;
+  run(options, s);
+  std::istringstream lines(s.str());
+  for (std::string line; std::getline(lines, line);) out << "   " << line << "\n";
+  out << std::flush;
+  if (captured) *captured = s.str();
+}
+
+void RunTransferDemo(const std::filesystem::path& dir, std::ostream& out) {
+  namespace fs = std::filesystem;
+  const fs::path scenes = dir / "scenes";
+  out << "meshsteer demo, part 1: steer the synthetic horse's gallop with the markers of a trot\n";
+  out << "\n== synthetic world (meshsteer synth): gallop mesh (training), a gallop at another "
+         "timing (training markers), a trot (driving markers and the true mesh)\n" << std::flush;
+  WriteHorseScene((scenes / "gallop").string(), "gallop", 60, 30.0);
+  WriteHorseScene((scenes / "gallop-24fps").string(), "gallop", 48, 24.0);
+  WriteHorseScene((scenes / "trot").string(), "trot", 90, 30.0);
+  out << "   wrote " << (scenes / "gallop").string() << "/, gallop-24fps/, trot/\n";
+
+  TrainCommandOptions train;
+  train.mesh = (scenes / "gallop" / "mesh").string();
+  train.markers = (scenes / "gallop-24fps" / "markers.csv").string();
+  train.spec = (scenes / "gallop" / "marker_spec.yaml").string();
+  train.output = (dir / "horse.msm").string();
+  train.report_dir = (dir / "train_report").string();
+  train.force = true;
+  Step(out, "meshsteer train (not synchronized: the markers are another gallop)", train, RunTrain);
+
+  AnimateOptions animate;
+  animate.model = train.output;
+  animate.markers = (scenes / "trot" / "markers.csv").string();
+  animate.output = (dir / "horse_trot.glb").string();
+  animate.use_marker_positions = 1;  // the trot's markers are in the mesh's space
+  animate.contact_sheet = (dir / "contact_sheet.png").string();
+  animate.reference_mesh = (scenes / "trot" / "mesh").string();
+  animate.force = true;
+  Step(out, "meshsteer animate (the trot's markers steer the model)", animate, RunAnimate);
+  {
+    const MeshSequence trot = ReadMeshSequence(animate.output);
+    MeshWriteOptions w;
+    w.overwrite = true;
+    WriteMeshSequence((dir / "horse_trot_obj").string(), trot, MeshFormat::kObj, w);
+    out << "   wrote " << (dir / "horse_trot_obj").string() << "/ (OBJ frames)\n";
+  }
+
+  EvalOptions eval;
+  eval.truth = animate.reference_mesh;
+  eval.pred = animate.output;
+  eval.baselines_from = train.mesh;
+  eval.spec = train.spec;
+  eval.markers = animate.markers;
+  eval.model = train.output;
+  std::string table;
+  Step(out, "meshsteer eval (against the true trot mesh, beside the baselines)", eval, RunEval, &table);
+  AtomicOutputFile summary(dir / "summary.txt");
+  summary.stream() << "meshsteer demo: the synthetic horse's gallop steered by a trot's markers\n"
+                   << "(RMS%, KG%, max%, edge%: DESIGN.md \"Evaluation\"; prediction = meshsteer)\n\n"
+                   << table;
+  summary.Commit();
+}
+
 }  // namespace
 
 int RunDemo(const DemoOptions& options, std::ostream& out) {
@@ -33,7 +118,8 @@ int RunDemo(const DemoOptions& options, std::ostream& out) {
   fs::create_directories(dir, ec);
   if (ec) ThrowInputError(dir.string(), "", "cannot create output folder: " + ec.message());
 
-  out << "meshsteer demo: built-in sample (bending tube) -> every file format -> back\n";
+  if (!options.formats_only) RunTransferDemo(dir, out);
+  out << "\nmeshsteer demo, part 2: built-in sample (bending tube) -> every file format -> back\n";
   const SampleTubeOptions tube_options;
   const MeshSequence tube = MakeSampleTube(tube_options);
   const MarkerTrajectories markers = SampleTubeMarkers(tube, tube_options);
@@ -82,8 +168,10 @@ int RunDemo(const DemoOptions& options, std::ostream& out) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   out << "\n  done in " << std::fixed << std::setprecision(2) << seconds << " s; outputs in "
       << dir.string() << "/\n"
-      << "  try: meshsteer info " << (dir / "markers.c3d").string() << " "
-      << (dir / "tube.glb").string() << "\n";
+      << "  pictures: " << (dir / "contact_sheet.png").string() << ", "
+      << (dir / "train_report").string() << "/*.png; summary: " << (dir / "summary.txt").string() << "\n"
+      << "  try: meshsteer info " << (dir / "horse_trot.glb").string() << " "
+      << (dir / "markers.c3d").string() << "\n";
   return 0;
 }
 

@@ -94,7 +94,143 @@ int main(int argc, char** argv) {
                        "marker noise sigma per coordinate, % of the bounding-box diagonal")
       ->check(CLI::NonNegativeNumber);
   eval_cmd->add_option("--seed", eval.seed, "noise seed")->capture_default_str();
+  eval_cmd->add_option("--spec", eval.spec,
+                       "--heldout: marker spec (its vertices are the markers; names and graph used)");
+  eval_cmd->add_option("--up", eval.up, "--heldout: the mesh's up axis (x, y, z, -x, -y, -z)")
+      ->capture_default_str();
+  eval_cmd->add_option("--baselines-from", eval.baselines_from,
+                       "with --truth/--pred: also run the baselines trained on this mesh sequence "
+                       "(virtual markers at --spec) and driven by --markers");
+  eval_cmd->add_option("--markers", eval.markers, "driving markers for --baselines-from");
+  AddMarkerReadOptions(eval_cmd, &eval.marker_read);
+  eval_cmd->add_option("--model", eval.model, "seam edge% over this model's part seams");
+  eval_cmd->add_flag("--baselines-only", eval.baselines_only,
+                     "--heldout: only the nearest-frame and global-ridge baselines");
   eval_cmd->callback([&] { status = meshsteer::RunEval(eval, std::cout); });
+
+  meshsteer::TrainCommandOptions train;
+  CLI::App* train_cmd = app.add_subcommand(
+      "train", "learn the part-based model from a mesh sequence and markers (segmentation, "
+               "skeleton, shape models, pose regression)");
+  train_cmd->add_option("--mesh", train.mesh, "training mesh sequence (folder, .glb, .pc2)")->required();
+  train_cmd->add_option("--base-mesh", train.base_mesh, "topology for a .pc2 mesh sequence");
+  train_cmd->add_option("--markers", train.markers,
+                        "training markers (C3D, TRC, CSV, BVH, ...): a motion of the same kind")
+      ->required();
+  AddMarkerReadOptions(train_cmd, &train.marker_read);
+  train_cmd->add_option("--spec", train.spec, "marker spec YAML (name -> vertex, optional graph)")->required();
+  train_cmd->add_option("-o,--output", train.output, "model file to write")->required();
+  train_cmd->add_option("--report", train.report_dir,
+                        "folder for report.txt and pictures (segmentation, skeleton, frame fit)");
+  train_cmd->add_flag("--synchronized", train.synchronized,
+                      "marker frame i was taken from mesh frame i (skips the frame fit)");
+  train_cmd->add_option("--up", train.up, "the mesh's up axis: x, y, z, -x, -y, -z")->capture_default_str();
+  train_cmd->add_option("--marker-axes", train.marker_axes,
+                        "the mesh's x,y,z as marker axes, e.g. y,z,x for z-up x-forward markers");
+  train_cmd->add_option("--marker-scale", train.marker_scale, "marker units to mesh units")
+      ->check(CLI::PositiveNumber);
+  train_cmd->add_option("--parts", train.parts, "number of near-rigid parts (default 16)")
+      ->check(CLI::Range(2, 256));
+  train_cmd->add_option("--overlap", train.overlap_rings, "overlap width in edge rings (default 2)")
+      ->check(CLI::Range(1, 16));
+  train_cmd->add_option("--modes", train.shape_modes, "max shape modes per part (default 5)")
+      ->check(CLI::Range(0, 64));
+  train_cmd->add_option("--beta", train.beta, "shape prior weight (paper eq. 7; default 0.01)")
+      ->check(CLI::NonNegativeNumber);
+  train_cmd->add_option("--iterations", train.iterations, "Gauss-Newton iterations of synthesis (default 4)")
+      ->check(CLI::Range(0, 100));
+  train_cmd->add_option("--marker-weight", train.marker_weight,
+                        "weight of marker positions in synthesis (default 1000)")
+      ->check(CLI::NonNegativeNumber);
+  train_cmd->add_option("--marker-noise", train.marker_noise,
+                        "marker noise sigma per coordinate (mesh units); default: exact, or "
+                        "estimated with --synchronized")
+      ->check(CLI::NonNegativeNumber);
+  train_cmd->add_flag("--force", train.force, "replace an existing model file");
+  train_cmd->callback([&] { status = meshsteer::RunTrain(train, std::cout); });
+
+  meshsteer::AnimateOptions animate;
+  CLI::App* animate_cmd = app.add_subcommand(
+      "animate", "synthesise one mesh frame per marker frame with a trained model");
+  animate_cmd->add_option("--model", animate.model, "model file from meshsteer train")->required();
+  animate_cmd->add_option("--markers", animate.markers, "driving markers (C3D, TRC, CSV, BVH, ...)")
+      ->required();
+  AddMarkerReadOptions(animate_cmd, &animate.marker_read);
+  animate_cmd->add_option("-o,--output", animate.output,
+                          "output: folder of frames, .glb or .pc2")->required();
+  animate_cmd->add_option("--format", animate.format, "obj, ply, off, glb, pc2 (default: from -o)");
+  animate_cmd->add_option("--marker-scale", animate.marker_scale,
+                          "multiply marker coordinates by this to get mesh units")
+      ->check(CLI::PositiveNumber);
+  animate_cmd->add_option("--marker-axes", animate.marker_axes,
+                          "the mesh's x,y,z as marker axes, e.g. y,z,x for z-up x-forward markers");
+  animate_cmd->add_flag("--auto-scale", animate.auto_scale,
+                        "scale the markers so the reference edge matches the training mesh's");
+  animate_cmd->add_option("--frames", animate.first_last, "marker frames A-B (1-based)");
+  animate_cmd->add_option_function<std::string>(
+      "--marker-positions",
+      [&animate](const std::string& v) {
+        if (v == "auto") animate.use_marker_positions = -1;
+        else if (v == "on") animate.use_marker_positions = 1;
+        else if (v == "off") animate.use_marker_positions = 0;
+        else throw CLI::ValidationError("--marker-positions", "expected auto, on or off");
+      },
+      "pull the mesh onto the markers: auto (if trained synchronized), on, off");
+  animate_cmd->add_option("--contact-sheet", animate.contact_sheet, "also write a PNG of frames");
+  animate_cmd->add_option("--reference-mesh", animate.reference_mesh,
+                          "contact sheet: a row of this mesh sequence above (e.g. the training one)");
+  animate_cmd->add_option("--sheet-frames", animate.sheet_frames, "frames per contact-sheet row")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 32));
+  animate_cmd->add_option("--marker-noise", animate.marker_noise,
+                          "marker noise sigma per coordinate (mesh units) for the marker weight "
+                          "(default: as trained)")
+      ->check(CLI::NonNegativeNumber);
+  animate_cmd->add_flag("--force", animate.force, "replace an existing output");
+  animate_cmd->callback([&] { status = meshsteer::RunAnimate(animate, std::cout); });
+
+  meshsteer::MarkersFromMeshOptions mfm;
+  CLI::App* mfm_cmd = app.add_subcommand(
+      "markers-from-mesh", "virtual markers at mesh vertices (optional noise and dropout)");
+  mfm_cmd->add_option("--mesh", mfm.mesh, "mesh sequence")->required();
+  mfm_cmd->add_option("--base-mesh", mfm.base_mesh, "topology for a .pc2 mesh sequence");
+  mfm_cmd->add_option("--spec", mfm.spec, "marker spec YAML (its vertices)");
+  mfm_cmd->add_option("--num-markers", mfm.num_markers,
+                      "instead of --spec: N markers by farthest-point sampling of the rest mesh")
+      ->check(CLI::PositiveNumber);
+  mfm_cmd->add_option("--write-spec", mfm.write_spec, "with --num-markers: write the spec here");
+  mfm_cmd->add_option("-o,--output", mfm.output, "marker file (.c3d .trc .csv)")->required();
+  mfm_cmd->add_option("--noise", mfm.noise_percent,
+                      "Gaussian noise sigma per coordinate, % of the bounding-box diagonal")
+      ->check(CLI::NonNegativeNumber);
+  mfm_cmd->add_option("--noise-abs", mfm.noise_m, "the same in mesh units")->check(CLI::NonNegativeNumber);
+  mfm_cmd->add_option("--dropout", mfm.dropout, "probability that a marker value is missing")
+      ->check(CLI::Range(0.0, 0.99));
+  mfm_cmd->add_option("--rate", mfm.rate_hz, "frame rate if the mesh has none (default 30 Hz)")
+      ->check(CLI::PositiveNumber);
+  mfm_cmd->add_option("--seed", mfm.seed, "random seed")->capture_default_str();
+  mfm_cmd->add_flag("--force", mfm.force, "replace existing outputs");
+  mfm_cmd->callback([&] { status = meshsteer::RunMarkersFromMesh(mfm, std::cout); });
+
+  meshsteer::DetectCommandOptions detect;
+  CLI::App* detect_cmd = app.add_subcommand(
+      "detect", "detect AprilTags (or colour markers) in images, videos and image folders; "
+                "writes CSV (source,frame,id,quality,x0,y0,...,x3,y3; frame 0-based)");
+  detect_cmd->add_option("inputs", detect.inputs, "images, videos or image folders")->required();
+  detect_cmd->add_option("-o,--output", detect.output, "detections CSV")->required();
+  detect_cmd->add_option("--family", detect.family, "tag family (tag36h11, tag25h9, tag16h5, ...)")
+      ->capture_default_str();
+  detect_cmd->add_option("--colour", detect.colours,
+                         "colour markers instead of tags: NAME:HUE[:TOLERANCE] (degrees), repeatable");
+  detect_cmd->add_option("--decimate", detect.decimate, "libapriltag quad decimation (1 = full resolution)")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 8.0));
+  detect_cmd->add_option("--max-hamming", detect.max_hamming, "bit errors corrected (0-3)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 3));
+  detect_cmd->add_flag("--force", detect.force, "replace an existing output");
+  detect_cmd->callback([&] { status = meshsteer::RunDetect(detect, std::cout); });
+
 
   meshsteer::SynthOptions synth;
   CLI::App* synth_cmd = app.add_subcommand(
@@ -114,18 +250,64 @@ int main(int argc, char** argv) {
   CLI::App* demo_cmd =
       app.add_subcommand("demo", "run meshsteer end to end on built-in data (no input needed)");
   demo_cmd->add_option("-o,--output", demo.output_dir, "output folder")->capture_default_str();
+  demo_cmd->add_flag("--formats-only", demo.formats_only,
+                     "only the file-format round trip of the built-in tube (a few seconds)");
   demo_cmd->callback([&] { status = meshsteer::RunDemo(demo, std::cout); });
+
+  // --- calibration (issue 5) ---
+  meshsteer::CalibrateOptions calibrate;
+  CLI::App* calibrate_cmd = app.add_subcommand(
+      "calibrate", "calibrate cameras from board videos or image folders: intrinsics, rig, "
+                   "report with the board rigidity error in mm");
+  calibrate_cmd->add_option("--board", calibrate.board,
+                            "board file or inline spec, e.g. chessboard:cols=9,rows=6,square=0.025")
+      ->required();
+  calibrate_cmd->add_option("--camera", calibrate.cameras,
+                            "video file or image folder of one camera (repeat, in rig order)")
+      ->required();
+  calibrate_cmd->add_option("--names", calibrate.names, "camera names (default: the input stems)")
+      ->delimiter(',');
+  calibrate_cmd->add_option("-o,--output", calibrate.output, "rig file to write (YAML)")->required();
+  calibrate_cmd->add_option("--report", calibrate.report_dir,
+                            "folder for report.txt, report.md and coverage pictures");
+  calibrate_cmd->add_option("--anipose", calibrate.anipose, "also write an aniposelib TOML (metres)");
+  calibrate_cmd->add_option("--intrinsics", calibrate.intrinsics,
+                            "known intrinsics (rig YAML or aniposelib TOML), matched by camera name");
+  calibrate_cmd->add_flag("--fix-intrinsics", calibrate.fix_intrinsics,
+                          "keep the --intrinsics fixed (only the rig is solved)");
+  calibrate_cmd->add_flag("--share-intrinsics", calibrate.share_intrinsics,
+                          "identical cameras: one set of intrinsics");
+  calibrate_cmd->add_flag("--floor", calibrate.board_on_floor,
+                          "world frame = the board lying on the floor (z up), else camera 0");
+  calibrate_cmd->add_option("--max-frames", calibrate.max_frames,
+                            "frames searched per input (longer videos are strided; 0 = all)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  calibrate_cmd->add_option("--threads", calibrate.threads, "threads")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  calibrate_cmd->callback([&] { status = meshsteer::RunCalibrate(calibrate, std::cout); });
+
+  meshsteer::BoardCommandOptions board;
+  CLI::App* board_cmd = app.add_subcommand(
+      "board", "describe a calibration board, or write a printable PNG/PDF of it (--print)");
+  board_cmd->add_option("board", board.board, "board file or inline spec")->required();
+  board_cmd->add_flag("--print", board.print, "write a printable picture (-o board.png or board.pdf)");
+  board_cmd->add_option("-o,--output", board.output, "picture to write: .png or .pdf");
+  board_cmd->add_option("--dpi", board.dots_per_inch, "resolution of the picture")
+      ->capture_default_str()
+      ->check(CLI::Range(10.0, 2400.0));
+  board_cmd->add_option("--margin", board.margin_m, "white margin around the pattern, metres")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.99));
+  board_cmd->callback([&] { status = meshsteer::RunBoard(board, std::cout); });
+  // --- end calibration ---
 
   // Names reserved for the commands that later stages bring.
   const std::map<std::string, std::string> planned = {
-      {"calibrate", "calibrate cameras from board videos"},
-      {"board", "describe or print a calibration board"},
       {"cameras", "list V4L2 cameras, formats and controls"},
       {"record", "record synchronised webcam videos"},
       {"track", "track markers in videos and triangulate them"},
-      {"train", "learn the part-based model from a mesh sequence and markers"},
-      {"animate", "synthesise a mesh animation from markers"},
-      {"markers-from-mesh", "virtual markers at mesh vertices"},
       {"run", "videos to mesh animation in one command"},
       {"live", "steer a mesh live from cameras"},
   };

@@ -87,6 +87,44 @@ std::string EvaluationOptions::Check() const {
   return "";
 }
 
+PlausibilityResult MeasurePlausibility(const MeshSequence& predicted, const Eigen::Matrix3Xd& rest,
+                                       const std::vector<int>& labels,
+                                       const MeshSequence* reference) {
+  const int n = predicted.num_vertices();
+  if (rest.cols() != n) Fail("the rest mesh has " + std::to_string(rest.cols()) +
+                             " vertices, the sequence " + std::to_string(n));
+  if (!labels.empty() && static_cast<int>(labels.size()) != n)
+    Fail("part labels cover " + std::to_string(labels.size()) + " of " + std::to_string(n) + " vertices");
+  PlausibilityResult r;
+  const auto edges = MeshEdges(predicted.topology);
+  const auto seams = labels.empty() ? std::vector<std::pair<int, int>>{} : SeamEdges(predicted.topology, labels);
+  double sum = 0.0;
+  for (int f = 0; f < predicted.num_frames(); ++f) {
+    const double e = SumEdges(edges, rest, predicted.frames[f]).Percent();
+    r.edge_percent.push_back(e);
+    sum += e;
+    if (e > r.max_edge_percent) {
+      r.max_edge_percent = e;
+      r.max_edge_frame = f;
+    }
+    if (!seams.empty()) {
+      const double s = SumEdges(seams, rest, predicted.frames[f]).Percent();
+      r.max_seam_edge_percent = std::max(r.max_seam_edge_percent.value_or(0.0), s);
+    }
+  }
+  if (predicted.num_frames() > 0) r.mean_edge_percent = sum / predicted.num_frames();
+  if (predicted.num_frames() >= 3) {
+    const auto [s, c] = SecondDifferenceSumSquares(predicted.frames);
+    r.jitter_rms = std::sqrt(s / c);
+  }
+  if (reference && reference->num_frames() >= 3) {
+    if (reference->num_vertices() != n) Fail("the reference motion has another vertex count");
+    const auto [s, c] = SecondDifferenceSumSquares(reference->frames);
+    if (s > 0) r.jitter_ratio = r.jitter_rms / std::sqrt(s / c);
+  }
+  return r;
+}
+
 std::vector<std::pair<int, int>> MeshEdges(const MeshTopology& topology) {
   std::vector<std::pair<int, int>> edges;
   edges.reserve(topology.face_vertices.size());

@@ -115,6 +115,25 @@ std::vector<std::pair<int, int>> MeshEdges(const MeshTopology& topology);
 std::vector<std::pair<int, int>> SeamEdges(const MeshTopology& topology,
                                            const std::vector<int>& labels);
 
+// Plausibility of a synthesised sequence without ground truth (steering with new motion
+// capture): every frame's edge% against the rest mesh (DESIGN.md's edge% with the rest as
+// truth; torn or exploded frames show here), the same over part seams, the jitter (RMS of
+// second differences) and its ratio to a reference motion's (e.g. the training sequence).
+struct PlausibilityResult {
+  std::vector<double> edge_percent;   // per frame, against the rest mesh
+  double max_edge_percent = 0.0;
+  int max_edge_frame = 0;             // 0-based
+  double mean_edge_percent = 0.0;
+  std::optional<double> max_seam_edge_percent;   // with part labels
+  double jitter_rms = 0.0;            // mesh units (0 if F < 3)
+  std::optional<double> jitter_ratio; // with a reference motion of >= 3 frames that moves
+};
+// `labels` (size N, or empty) marks part seams; `reference` (may be null) gives the jitter
+// baseline. Throws InputError on size mismatches.
+PlausibilityResult MeasurePlausibility(const MeshSequence& predicted, const Eigen::Matrix3Xd& rest,
+                                       const std::vector<int>& labels,
+                                       const MeshSequence* reference);
+
 // Plain-text table of the summary metrics (one metric per line, fixed format) and, if
 // `per_frame` and the result has them, a per-frame table below it. Ends with a newline.
 std::string FormatEvaluationTable(const EvaluationResult& result, bool per_frame = false);

@@ -142,6 +142,40 @@ TEST(EvaluationTest, JitterOfKnownSinusoids) {
   EXPECT_NEAR(*Evaluate(options, truth, truth).jitter_ratio, 1.0, 1e-15);
 }
 
+TEST(EvaluationTest, PlausibilityAgainstTheRestMesh) {
+  const Eigen::Matrix3Xd rest = Cube(1).frames[0];
+  MeshSequence predicted = Cube(6);
+  // Frame 3 is scaled by 1.05 (every edge 5 % longer); the others are the rest mesh moving
+  // along x like the sinusoid of JitterOfKnownSinusoids.
+  predicted.frames[3] = ScaledAboutCentroid(rest, 1.05);
+  MeshSequence reference = Cube(6);
+  for (int f = 0; f < 6; ++f) {
+    if (f != 3) predicted.frames[f].row(0).array() += 0.1 * std::sin(M_PI * f / 2.0);
+    reference.frames[f].row(0).array() += 0.05 * std::sin(M_PI * f / 2.0);
+  }
+  // Labels: x < 0.5 is part 0, x > 0.5 part 1; seams are the edges across x.
+  std::vector<int> labels(8);
+  for (int v = 0; v < 8; ++v) labels[v] = v & 1;
+  const PlausibilityResult r = MeasurePlausibility(predicted, rest, labels, &reference);
+  ASSERT_EQ(r.edge_percent.size(), 6u);
+  for (int f = 0; f < 6; ++f) EXPECT_NEAR(r.edge_percent[f], f == 3 ? 5.0 : 0.0, 1e-9) << f;
+  EXPECT_NEAR(r.max_edge_percent, 5.0, 1e-9);
+  EXPECT_EQ(r.max_edge_frame, 3);
+  EXPECT_NEAR(r.mean_edge_percent, 5.0 / 6.0, 1e-9);
+  ASSERT_TRUE(r.max_seam_edge_percent.has_value());
+  EXPECT_NEAR(*r.max_seam_edge_percent, 5.0, 1e-9);
+  EXPECT_GT(r.jitter_rms, 0.0);
+  ASSERT_TRUE(r.jitter_ratio.has_value());
+  EXPECT_GT(*r.jitter_ratio, 1.0);
+  // Without labels or reference: no seam figure, no ratio.
+  const PlausibilityResult plain = MeasurePlausibility(predicted, rest, {}, nullptr);
+  EXPECT_FALSE(plain.max_seam_edge_percent.has_value());
+  EXPECT_FALSE(plain.jitter_ratio.has_value());
+  // Size mismatches are input errors.
+  EXPECT_THROW(MeasurePlausibility(predicted, Eigen::Matrix3Xd::Zero(3, 5), {}, nullptr), InputError);
+  EXPECT_THROW(MeasurePlausibility(predicted, rest, std::vector<int>(3, 0), nullptr), InputError);
+}
+
 TEST(EvaluationTest, SeamEdgesFromLabelsAndFromAList) {
   // Quad 0-1-2-3 as triangles (0 1 2), (0 2 3); unit square in the z = 0 plane.
   MeshSequence truth;

@@ -29,6 +29,78 @@ TEST(RegressionTest, RecoversALinearMapWithTinyLambda) {
   EXPECT_LT(r.group_loo_rms()[0], 1e-3);
 }
 
+TEST(RegressionTest, ZeroNoiseCovarianceGivesThePlainFit) {
+  std::mt19937 rng(testing::TestSeed() + 7);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const int f = 15, d = 9;
+  Eigen::MatrixXd x(f, d), y(f, 2);
+  for (int i = 0; i < x.size(); ++i) x.data()[i] = n(rng);
+  for (int i = 0; i < f; ++i) y.row(i) << x.row(i).head(4).sum() + 0.1 * n(rng), n(rng);
+  RidgeRegression plain, zero;
+  plain.Fit({}, x, y, {{0, 1}, {1, 1}});
+  zero.Fit({}, x, y, {{0, 1}, {1, 1}}, Eigen::MatrixXd::Zero(d, d));
+  EXPECT_EQ(plain.group_relative_lambdas(), zero.group_relative_lambdas());
+  EXPECT_LT((plain.weights_ - zero.weights_).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+// Errors in variables: the target depends on two features, one of which the inputs at
+// prediction time carry heavy noise on. Told the noise covariance, the fit leans on the clean
+// feature (and the noisy one's clean copy), and predicts noisy inputs better than the plain fit.
+TEST(RegressionTest, NoiseCovarianceMakesPredictionsRobustToNoisyInputs) {
+  std::mt19937 rng(testing::TestSeed() + 8);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const int f = 30, d = 3;
+  auto sample = [&](int count, double noise, Eigen::MatrixXd* x, Eigen::VectorXd* y) {
+    x->resize(count, d);
+    y->resize(count);
+    for (int i = 0; i < count; ++i) {
+      const double a = n(rng), b = n(rng);
+      // Feature 0 = a (noisy at test time), 1 = a + 0.3 b (clean), 2 = b (clean).
+      (*x)(i, 0) = a + noise * n(rng);
+      (*x)(i, 1) = a + 0.3 * b;
+      (*x)(i, 2) = b;
+      (*y)(i) = a;
+    }
+  };
+  Eigen::MatrixXd x, xt;
+  Eigen::VectorXd y, yt;
+  sample(f, 0.0, &x, &y);
+  const double sigma = 1.0;
+  sample(400, sigma, &xt, &yt);
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(d, d);
+  cov(0, 0) = sigma * sigma;
+  RidgeRegression plain, aware;
+  plain.Fit({}, x, y);
+  aware.Fit({}, x, y, {}, cov);
+  double sse_plain = 0.0, sse_aware = 0.0;
+  for (int i = 0; i < xt.rows(); ++i) {
+    sse_plain += std::pow(plain.Predict(xt.row(i).transpose())(0) - yt(i), 2);
+    sse_aware += std::pow(aware.Predict(xt.row(i).transpose())(0) - yt(i), 2);
+  }
+  const double rms_plain = std::sqrt(sse_plain / xt.rows());
+  const double rms_aware = std::sqrt(sse_aware / xt.rows());
+  // The exact relation y = x1 - 0.3 x2 has no noise: the aware fit finds it.
+  EXPECT_LT(rms_aware, 0.05);
+  EXPECT_GT(rms_plain, 0.3);
+}
+
+TEST(RegressionTest, BadNoiseCovarianceIsAnInputError) {
+  Eigen::MatrixXd x(4, 2), y(4, 1);
+  x << 1, 2, 3, 4, 5, 7, 2, 1;
+  y << 1, 2, 3, 4;
+  RidgeRegression r;
+  EXPECT_THROW(r.Fit({}, x, y, {}, Eigen::MatrixXd::Zero(3, 3)), InputError);
+  Eigen::MatrixXd asym = Eigen::MatrixXd::Zero(2, 2);
+  asym(0, 1) = 1.0;
+  EXPECT_THROW(r.Fit({}, x, y, {}, asym), InputError);
+  Eigen::MatrixXd nan = Eigen::MatrixXd::Zero(2, 2);
+  nan(1, 1) = NAN;
+  EXPECT_THROW(r.Fit({}, x, y, {}, nan), InputError);
+  RidgeOptions bad;
+  bad.noise_penalty_scale = -1.0;
+  EXPECT_FALSE(bad.Check().empty());
+}
+
 TEST(RegressionTest, ClosedFormLeaveOneOutMatchesBruteForce) {
   std::mt19937 rng(testing::TestSeed() + 1);
   std::normal_distribution<double> n(0.0, 1.0);

@@ -1,3 +1,5 @@
 # vision: capture, detection, reconstruction (issue 6).
 #   detect/  AprilTag and colour-marker detectors (libapriltag and OpenCV stay private here)
 add_subdirectory(detect)
+#   capture/ frame sources: video files, image folders (V4L2 devices to come)
+add_subdirectory(capture)

@@ -1,5 +1,7 @@
 #include "tests/testing/testing.h"
 
+#include <sys/wait.h>
+
 #include <cstdlib>
 #include <fstream>
 #include <iterator>
@@ -81,6 +83,28 @@ std::vector<BrokenFile> MakeBrokenVariants(const std::vector<std::uint8_t>& vali
     out.push_back({label, std::move(b)});
   }
   return out;
+}
+
+ProgramResult RunProgram(const std::filesystem::path& dir, const std::string& command_line) {
+  const std::filesystem::path out = dir / "stdout.txt", err = dir / "stderr.txt";
+  const std::string cmd = command_line + " >'" + out.string() + "' 2>'" + err.string() + "'";
+  const int raw = std::system(cmd.c_str());
+  ProgramResult r;
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  r.out = ReadTextFile(out);
+  r.err = ReadTextFile(err);
+  return r;
+}
+
+std::string ReadTextFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+int CountLines(const std::string& text) {
+  int n = 0;
+  for (char c : text) n += c == '\n';
+  return n;
 }
 
 }  // namespace meshsteer::testing

@@ -41,6 +41,19 @@ class TempDir {
   std::filesystem::path path_;
 };
 
+// A program run through the shell: exit status (-1 if it did not exit normally) and what it
+// printed. RunProgram writes stdout/stderr into `dir` (stdout.txt, stderr.txt) and reads them
+// back; `command_line` is passed to the shell as it is (quote paths with '...').
+struct ProgramResult {
+  int status = -1;
+  std::string out, err;
+};
+ProgramResult RunProgram(const std::filesystem::path& dir, const std::string& command_line);
+// A whole text file ("" if it cannot be read).
+std::string ReadTextFile(const std::filesystem::path& path);
+// Number of newline characters.
+int CountLines(const std::string& text);
+
 std::vector<std::uint8_t> ReadFileBytes(const std::filesystem::path& path);
 void WriteFileBytes(const std::filesystem::path& path, const std::vector<std::uint8_t>& bytes);
 

@@ -1,0 +1,38 @@
+// Helpers shared by several meshsteer commands (not part of the commands' interface).
+#ifndef MESHSTEER_APPS_COMMAND_UTIL_H_
+#define MESHSTEER_APPS_COMMAND_UTIL_H_
+
+#include <string>
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+
+#include "core/marker_trajectories.h"
+#include "transfer/mesh_sequence.h"
+
+namespace meshsteer {
+
+// InputError "output exists (use --force to replace it)" unless `force` or `path` is absent.
+void RefuseToOverwrite(const std::string& path, bool force);
+
+// Writes a mesh sequence where the user asked: a .glb/.pc2 file, a one-frame .obj/.ply/.off
+// file, or (any other name) a folder of frames in `format_name` (obj, ply, off; default obj).
+// Returns the format's name. Throws InputError for an unknown format or a multi-frame
+// sequence aimed at a single-frame file name.
+std::string WriteMeshOutput(const std::string& path, const MeshSequence& sequence,
+                            const std::string& format_name, bool force);
+
+// "x", "y", "z", "-x", "-y", "-z" -> unit vector; InputError naming `option` otherwise.
+Eigen::Vector3d ParseAxis(const std::string& text, const std::string& option);
+
+// Marker axes to mesh axes: "A,B,C" says the mesh's x, y and z are the markers' A, B and C
+// (each x, y, z, -x, -y or -z), e.g. "y,z,x" for z-up, x-forward markers and a y-up mesh
+// facing +z. Empty = identity. InputError unless it is a rotation.
+Eigen::Matrix3d ParseMarkerAxes(const std::string& text, const std::string& option);
+
+// x <- scale * (rotation * x) for every valid marker value.
+void TransformMarkers(const Eigen::Matrix3d& rotation, double scale, MarkerTrajectories* markers);
+
+}  // namespace meshsteer
+
+#endif  // MESHSTEER_APPS_COMMAND_UTIL_H_
