@@ -15,10 +15,11 @@ meshsteer_add_library(meshsteer_commands
     mesh_pictures.cc
     progress_bar.cc
     synth.cc
+    track.cc
     train.cc
   DEPS meshsteer_marker_formats meshsteer_mesh_io meshsteer_evaluation meshsteer_calib
        meshsteer_sample_data meshsteer_scene meshsteer_transfer meshsteer_transfer_heldout
-       meshsteer_render meshsteer_capture meshsteer_detect opencv_core opencv_imgproc opencv_imgcodecs)
+       meshsteer_render meshsteer_capture meshsteer_detect meshsteer_reconstruct opencv_core opencv_imgproc opencv_imgcodecs)
 
 meshsteer_add_executable(meshsteer SRCS main.cc DEPS meshsteer_commands CLI11::CLI11)
 
@@ -55,3 +56,11 @@ if(TARGET apps_blender_import_test)
   add_dependencies(apps_blender_import_test meshsteer)
 endif()
 
+# Track command (issue 6): synth renders two 3-camera scenes of 3 frames (about 15 s), track runs.
+meshsteer_add_test(apps_track_commands_test SRCS track_commands_test.cc
+                   DEPS meshsteer_marker_formats meshsteer_calib)
+if(TARGET apps_track_commands_test)
+  target_compile_definitions(apps_track_commands_test PRIVATE
+                             MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")
+  add_dependencies(apps_track_commands_test meshsteer)
+endif()

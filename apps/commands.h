@@ -134,6 +134,22 @@ struct DetectCommandOptions {
 };
 int RunDetect(const DetectCommandOptions& options, std::ostream& out);
 
+// --- track (issue 6): apps/track.cc ---
+struct TrackCommandOptions {
+  std::string rig;                   // rig YAML (calib/rig_io.h)
+  std::string markers;               // markers.yaml with a `tracking:` list (tag ids)
+  std::vector<std::string> cameras;  // one video (or image folder) per rig camera, in rig order
+  std::string output;                // .c3d / .trc / .csv
+  std::string family;                // tag family; empty = the spec's, else tag36h11
+  double decimate = 1.0;             // libapriltag quad_decimate (1: the tags are small)
+  int max_hamming = 1;
+  double max_reprojection_error_px = 4.0;  // views beyond this are outliers
+  int max_frames = 0;                // 0 = all
+  int threads = 2;                   // detection threads (cameras are split over them)
+  bool force = false;
+};
+int RunTrack(const TrackCommandOptions& options, std::ostream& out);
+// --- end track ---
 
 struct SynthOptions {
   bool list = false;

@@ -231,6 +231,39 @@ int main(int argc, char** argv) {
   detect_cmd->add_flag("--force", detect.force, "replace an existing output");
   detect_cmd->callback([&] { status = meshsteer::RunDetect(detect, std::cout); });
 
+  // --- track (issue 6) ---
+  meshsteer::TrackCommandOptions track;
+  CLI::App* track_cmd = app.add_subcommand(
+      "track", "track AprilTag markers in synchronised videos and triangulate them into 3D "
+               "marker trajectories (C3D, TRC, CSV)");
+  track_cmd->add_option("--rig", track.rig, "calibrated rig (YAML, meshsteer calibrate)")->required();
+  track_cmd->add_option("--markers", track.markers,
+                        "marker spec with tag ids (the markers.yaml of meshsteer synth)")
+      ->required();
+  track_cmd->add_option("--camera", track.cameras,
+                        "one video (or image folder) per rig camera, in the rig's order")
+      ->required();
+  track_cmd->add_option("-o,--output", track.output, "trajectories: .c3d, .trc or .csv")->required();
+  track_cmd->add_option("--family", track.family, "tag family (default: the spec's, else tag36h11)");
+  track_cmd->add_option("--decimate", track.decimate, "libapriltag quad decimation (1 = full resolution)")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 8.0));
+  track_cmd->add_option("--max-hamming", track.max_hamming, "bit errors corrected (0-3)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 3));
+  track_cmd->add_option("--max-reprojection-error", track.max_reprojection_error_px,
+                        "views farther than this from the triangulated point are outliers (px)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  track_cmd->add_option("--max-frames", track.max_frames, "stop after this many frames (0 = all)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  track_cmd->add_option("--threads", track.threads, "detection threads")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
+  track_cmd->add_flag("--force", track.force, "replace an existing output");
+  track_cmd->callback([&] { status = meshsteer::RunTrack(track, std::cout); });
+  // --- end track ---
 
   meshsteer::SynthOptions synth;
   CLI::App* synth_cmd = app.add_subcommand(
@@ -307,7 +340,6 @@ int main(int argc, char** argv) {
   const std::map<std::string, std::string> planned = {
       {"cameras", "list V4L2 cameras, formats and controls"},
       {"record", "record synchronised webcam videos"},
-      {"track", "track markers in videos and triangulate them"},
       {"run", "videos to mesh animation in one command"},
       {"live", "steer a mesh live from cameras"},
   };

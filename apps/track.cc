@@ -1,0 +1,252 @@
+// meshsteer track: AprilTag markers in synchronised videos -> 3D marker trajectories.
+//
+//   meshsteer track --rig rig.yaml --markers markers.yaml --camera cam0.avi --camera cam1.avi
+//                   --camera cam2.avi -o take.c3d
+//
+// The videos are given in the rig's camera order and matched frame by frame by index. Per frame
+// and camera: AprilTag detection at full resolution with edge refinement in undistorted
+// coordinates, the marker pixel = the image of the tag's centre (vision/reconstruct/tag_centre.h);
+// per marker: triangulation from every camera that saw it (vision/reconstruct/triangulate.h). A
+// marker seen by fewer than 2 cameras is missing in that frame. A truncated video is processed up
+// to where it breaks; the message says where.
+#include <algorithm>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <thread>
+
+#include "apps/command_util.h"
+#include "apps/commands.h"
+#include "apps/progress_bar.h"
+#include "calib/rig_io.h"
+#include "core/error.h"
+#include "core/formats/marker_io.h"
+#include "vision/capture/frame_source.h"
+#include "vision/detect/apriltag_detector.h"
+#include "vision/reconstruct/tag_centre.h"
+#include "vision/reconstruct/tracking_spec.h"
+#include "vision/reconstruct/triangulate.h"
+
+namespace meshsteer {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string RigNames(const CameraRig& rig) {
+  std::string s;
+  for (const RigCamera& c : rig.cameras) s += (s.empty() ? "" : " ") + c.name;
+  return s;
+}
+
+// Per camera: its source, its detector and the state of the last frame.
+struct CameraStream {
+  std::unique_ptr<capture::FrameSource> source;
+  std::unique_ptr<detect::AprilTagDetector> detector;
+  bool alive = true;
+  std::int64_t frames = 0;
+  std::int64_t tags = 0;           // detections of spec markers
+  std::int64_t foreign_tags = 0;   // detections of ids not in the spec
+  FrameObservations observations;  // of the current frame
+  bool has_frame = false;
+};
+
+// Reads and detects the next frame of one camera.
+void ProcessCamera(const CameraRig& rig, const reconstruct::TrackingSpec& spec, int c,
+                   CameraStream* s) {
+  s->has_frame = false;
+  if (!s->alive) return;
+  capture::Frame frame;
+  if (!s->source->Next(&frame)) {
+    s->alive = false;
+    return;
+  }
+  const Camera& camera = rig.cameras[c].camera;
+  const detect::TagDetectionResult r = s->detector->Detect(frame.view(), &camera);
+  FrameObservations& obs = s->observations;
+  obs = FrameObservations();
+  obs.camera = CameraId(c);
+  obs.frame_index = frame.index;
+  obs.timestamp_s = frame.timestamp_s;
+  for (const detect::TagDetection& t : r.tags) {
+    const std::optional<int> m = spec.FindTag(t.id);
+    if (!m) {
+      ++s->foreign_tags;
+      continue;
+    }
+    const std::optional<Eigen::Vector2d> centre = reconstruct::TagCentrePx(camera, t.corners_px);
+    obs.observations.push_back(
+        Observation2D{MarkerId(*m), centre ? *centre : t.centre_px, t.decision_margin});
+    ++s->tags;
+  }
+  ++s->frames;
+  s->has_frame = true;
+}
+
+}  // namespace
+
+int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
+  if (options.rig.empty()) ThrowInputError("", "", "track needs --rig RIG.yaml");
+  if (options.markers.empty()) ThrowInputError("", "", "track needs --markers SPEC.yaml");
+  if (options.cameras.size() < 2)
+    ThrowInputError("", "--camera",
+                    "track needs at least 2 videos (--camera A.avi --camera B.avi "
+                    "...), found " +
+                        std::to_string(options.cameras.size()));
+  if (options.output.empty()) ThrowInputError("", "", "track needs -o OUT.c3d|.trc|.csv");
+  const std::optional<MarkerFormat> format = MarkerFormatFromPath(options.output);
+  if (!format || !CanWriteMarkerFormat(*format))
+    ThrowInputError(options.output, "", "expected an output ending in .c3d, .trc or .csv");
+  if (options.threads < 1) ThrowInputError("", "--threads", "must be >= 1");
+  if (options.max_frames < 0) ThrowInputError("", "--max-frames", "must be >= 0 (0 = all)");
+  RefuseToOverwrite(options.output, options.force);
+  reconstruct::TriangulationOptions tri;
+  tri.max_reprojection_error_px = options.max_reprojection_error_px;
+  if (const std::string why = tri.Check(); !why.empty())
+    ThrowInputError("", "--max-reprojection-error", why);
+
+  const CameraRig rig = ReadRig(options.rig);
+  const reconstruct::TrackingSpec spec = reconstruct::ReadTrackingSpec(options.markers);
+  const int num_cameras = static_cast<int>(options.cameras.size());
+  if (rig.num_cameras() != num_cameras)
+    ThrowInputError(options.rig, "",
+                    "the rig has " + std::to_string(rig.num_cameras()) + " cameras (" +
+                        RigNames(rig) + ") but " + std::to_string(num_cameras) +
+                        " videos were given with --camera; give one video per rig camera, in "
+                        "the rig's order");
+  for (int c = 0; c < num_cameras; ++c) {
+    const std::string stem = fs::path(options.cameras[c]).stem().string();
+    const std::optional<CameraId> named = rig.FindCamera(stem);
+    if (named && named->value != c)
+      ThrowInputError(options.cameras[c], "",
+                      "this video is --camera number " + std::to_string(c + 1) +
+                          ", where the rig has camera '" + rig.cameras[c].name +
+                          "', but its name is that of the rig's camera number " +
+                          std::to_string(named->value + 1) +
+                          "; give the videos in the rig's order (" + RigNames(rig) + ")");
+  }
+
+  detect::AprilTagDetectorOptions det;
+  det.family = detect::ParseTagFamily(
+      !options.family.empty() ? options.family
+                              : (spec.tag_family.empty() ? "tag36h11" : spec.tag_family));
+  det.quad_decimate = options.decimate;
+  det.max_hamming = options.max_hamming;
+  std::vector<CameraStream> streams(num_cameras);
+  std::int64_t expected_frames = 0;
+  for (int c = 0; c < num_cameras; ++c) {
+    CameraStream& s = streams[c];
+    s.source = capture::OpenFrameSource(options.cameras[c]);
+    const Camera& cam = rig.cameras[c].camera;
+    if (s.source->width() != cam.width_px() || s.source->height() != cam.height_px())
+      ThrowInputError(options.cameras[c], "",
+                      "the video is " + std::to_string(s.source->width()) + "x" +
+                          std::to_string(s.source->height()) + " but rig camera '" +
+                          rig.cameras[c].name + "' (" + options.rig + ") is calibrated for " +
+                          std::to_string(cam.width_px()) + "x" + std::to_string(cam.height_px()));
+    s.detector = detect::AprilTagDetector::Create(det);
+    expected_frames = std::max(expected_frames, s.source->frame_count());
+  }
+  if (options.max_frames > 0)
+    expected_frames = expected_frames > 0
+                          ? std::min<std::int64_t>(expected_frames, options.max_frames)
+                          : options.max_frames;
+  const double rate_hz = streams[0].source->rate_hz() > 0 ? streams[0].source->rate_hz() : 30.0;
+
+  const int num_markers = static_cast<int>(spec.markers.size());
+  std::vector<reconstruct::FrameTriangulation> frames;
+  std::vector<int> seen2(num_markers, 0), tracked(num_markers, 0), views_used(num_markers, 0);
+  std::vector<double> rms_sum(num_markers, 0.0);
+  {
+    ProgressBar bar("track");
+    const int threads = std::min(options.threads, num_cameras);
+    for (std::int64_t f = 0; options.max_frames == 0 || f < options.max_frames; ++f) {
+      // Cameras are split over the threads; each stream is touched by one thread only.
+      std::vector<std::exception_ptr> errors(threads);
+      auto work = [&](int t) {
+        try {
+          for (int c = t; c < num_cameras; c += threads) ProcessCamera(rig, spec, c, &streams[c]);
+        } catch (...) {
+          errors[t] = std::current_exception();
+        }
+      };
+      std::vector<std::thread> pool;
+      for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+      work(0);
+      for (std::thread& th : pool) th.join();
+      for (const std::exception_ptr& e : errors)
+        if (e) std::rethrow_exception(e);
+      std::vector<FrameObservations> per_camera;
+      for (const CameraStream& s : streams)
+        if (s.has_frame) per_camera.push_back(s.observations);
+      if (per_camera.empty()) break;  // every source has ended
+      reconstruct::FrameTriangulation ft =
+          reconstruct::TriangulateFrame(rig, per_camera, num_markers, tri);
+      for (int m = 0; m < num_markers; ++m) {
+        const reconstruct::TriangulationResult& r = ft.points[m];
+        if (r.status == reconstruct::TriangulationStatus::kTooFewViews) continue;
+        ++seen2[m];
+        if (r.ok()) {
+          ++tracked[m];
+          rms_sum[m] += r.rms_reprojection_px;
+          views_used[m] += r.num_views_used;
+        }
+      }
+      frames.push_back(std::move(ft));
+      const double fraction =
+          expected_frames > 0 ? std::min(1.0, static_cast<double>(f + 1) / expected_frames) : 0.0;
+      bar.Update(fraction, "frame " + std::to_string(f + 1));
+    }
+  }
+
+  std::vector<std::string> names;
+  for (const reconstruct::TrackedMarker& m : spec.markers) names.push_back(m.name);
+  MarkerTrajectories trajectories(names, static_cast<int>(frames.size()), rate_hz);
+  for (int f = 0; f < static_cast<int>(frames.size()); ++f)
+    for (int m = 0; m < num_markers; ++m)
+      if (frames[f].markers.valid[m]) trajectories.Set(f, m, frames[f].markers.positions_m.col(m));
+  trajectories.description =
+      "meshsteer track: " + std::to_string(num_cameras) + " cameras, rig " + options.rig;
+  WriteMarkers(options.output, trajectories, format);
+
+  // Report.
+  std::vector<std::string> warnings;
+  for (int c = 0; c < num_cameras; ++c) {
+    const CameraStream& s = streams[c];
+    out << rig.cameras[c].name << " (" << s.source->name() << "): " << s.frames << " frames, "
+        << s.tags << " marker detections";
+    if (s.foreign_tags > 0) out << ", " << s.foreign_tags << " tags not in the spec";
+    out << "\n";
+    if (!s.source->end_message().empty()) warnings.push_back(s.source->end_message());
+    if (s.frames > 0 && s.tags == 0)
+      warnings.push_back(rig.cameras[c].name + " (" + s.source->name() +
+                         ") saw no marker of the spec in " + std::to_string(s.frames) + " frames");
+  }
+  out << "marker      tag  2+cams  tracked  recall  views  reproj_rms_px\n";
+  int total_seen = 0, total_tracked = 0;
+  double total_rms = 0.0;
+  for (int m = 0; m < num_markers; ++m) {
+    char line[160];
+    const double recall = seen2[m] ? 100.0 * tracked[m] / seen2[m] : 0.0;
+    std::snprintf(line, sizeof(line), "%-10s %4d  %6d  %7d  %5.1f%%  %5.2f  %13.3f\n",
+                  spec.markers[m].name.c_str(), spec.markers[m].tag_id, seen2[m], tracked[m],
+                  recall, tracked[m] ? static_cast<double>(views_used[m]) / tracked[m] : 0.0,
+                  tracked[m] ? rms_sum[m] / tracked[m] : 0.0);
+    out << line;
+    total_seen += seen2[m];
+    total_tracked += tracked[m];
+    total_rms += rms_sum[m];
+  }
+  char summary[200];
+  std::snprintf(summary, sizeof(summary),
+                "recall %.1f%% (%d of %d marker-frames seen by 2+ cameras), mean reprojection "
+                "RMS %.3f px\n",
+                total_seen ? 100.0 * total_tracked / total_seen : 0.0, total_tracked, total_seen,
+                total_tracked ? total_rms / total_tracked : 0.0);
+  out << summary;
+  for (const std::string& w : warnings) out << "warning: " << w << "\n";
+  out << "wrote " << options.output << ": " << frames.size() << " frames, " << num_markers
+      << " markers, " << trajectories.CountValid() << " values\n";
+  return 0;
+}
+
+}  // namespace meshsteer

@@ -1,0 +1,258 @@
+// End-to-end test of `meshsteer track` on the synthetic world: `meshsteer synth --preset
+// horse-trot-3cam --frames 3` renders 3 cameras at 1280 x 720 (about 5 s), track triangulates
+// the AprilTag markers, and the result is compared with the true marker centres (markers.csv)
+// and the true 2D visibility (truth2d/camK.csv).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "calib/rig_io.h"
+#include "core/formats/marker_io.h"
+#include "tests/testing/testing.h"
+
+namespace meshsteer {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RunResult {
+  int status = -1;
+  std::string out, err;
+};
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
+
+RunResult RunMeshsteer(const fs::path& dir, const std::string& args) {
+  const std::string cmd = std::string("'") + MESHSTEER_BINARY + "' " + args + " >'" +
+                          (dir / "stdout.txt").string() + "' 2>'" + (dir / "stderr.txt").string() +
+                          "'";
+  const int raw = std::system(cmd.c_str());
+  RunResult r;
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  r.out = Slurp(dir / "stdout.txt");
+  r.err = Slurp(dir / "stderr.txt");
+  return r;
+}
+
+// (frame, marker name) -> visible, from truth2d/camK.csv rows with point 0 (the centre).
+std::map<std::pair<int, std::string>, bool> ReadVisibility(const fs::path& path) {
+  std::map<std::pair<int, std::string>, bool> v;
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);  // header frame,target,point,u,v,visible
+  while (std::getline(in, line)) {
+    std::stringstream s(line);
+    std::string frame, target, point, u, vv, visible;
+    std::getline(s, frame, ',');
+    std::getline(s, target, ',');
+    std::getline(s, point, ',');
+    std::getline(s, u, ',');
+    std::getline(s, vv, ',');
+    std::getline(s, visible, ',');
+    if (point == "0") v[{std::stoi(frame), target}] = visible == "1";
+  }
+  return v;
+}
+
+class TrackCommandTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    RunResult r =
+        RunMeshsteer(dir_->path(), "synth --preset horse-trot-3cam --frames 3 -o " + Q(Scene()));
+    ASSERT_EQ(r.status, 0) << r.err;
+    // The preset's cameras stand all round at 5.5 m, 120 deg apart: the flat cards face one
+    // camera at a time (in these 3 frames only one marker is visible to two cameras). The same
+    // horse seen by 3 cameras on a 90 deg arc at 4 m: 21 marker-frames visible to two or more.
+    std::ofstream(dir_->path() / "arc.yaml")
+        << "preset: horse-trot-3cam\nframes: 3\ncameras:\n  azimuth_start_deg: 20\n"
+           "  azimuth_span_deg: 90\n  ring_radius_m: 4.0\n";
+    r = RunMeshsteer(dir_->path(),
+                     "synth --scene " + Q(dir_->path() / "arc.yaml") + " -o " + Q(Arc()));
+    ASSERT_EQ(r.status, 0) << r.err;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static fs::path Scene() { return dir_->path() / "scene"; }
+  static fs::path Arc() { return dir_->path() / "arc"; }
+  static std::string Cameras(const std::vector<std::string>& names,
+                             const fs::path& scene = Scene()) {
+    std::string s;
+    for (const std::string& n : names) s += " --camera " + Q(scene / (n + ".avi"));
+    return s;
+  }
+  static std::string Track(const fs::path& rig, const std::string& cameras, const fs::path& out,
+                           const fs::path& scene = Scene()) {
+    return "track --rig " + Q(rig) + " --markers " + Q(scene / "markers.yaml") + cameras + " -o " +
+           Q(out);
+  }
+  static testing::TempDir* dir_;
+};
+testing::TempDir* TrackCommandTest::dir_ = nullptr;
+
+struct Accuracy {
+  double rms_mm = 0, max_mm = 0;
+  int tracked = 0;           // values written
+  int eligible = 0;          // marker-frames visible (truth2d) in 2+ cameras
+  int eligible_tracked = 0;  // of those, tracked
+  double recall() const { return eligible ? static_cast<double>(eligible_tracked) / eligible : 0; }
+};
+
+// Runs track on a scene folder and compares with its markers.csv and truth2d/.
+Accuracy TrackAndCompare(const fs::path& dir, const fs::path& scene, const fs::path& out,
+                         std::string* stdout_text) {
+  Accuracy a;
+  const RunResult r = RunMeshsteer(
+      dir, "track --rig " + Q(scene / "rig.yaml") + " --markers " + Q(scene / "markers.yaml") +
+               " --camera " + Q(scene / "cam0.avi") + " --camera " + Q(scene / "cam1.avi") +
+               " --camera " + Q(scene / "cam2.avi") + " -o " + Q(out));
+  EXPECT_EQ(r.status, 0) << r.err << r.out;
+  *stdout_text = r.out;
+  if (r.status != 0) return a;
+  const MarkerTrajectories truth = ReadMarkers((scene / "markers.csv").string());
+  const MarkerTrajectories got = ReadMarkers(out.string());
+  EXPECT_EQ(got.num_frames(), truth.num_frames());
+  EXPECT_EQ(got.num_markers(), truth.num_markers());
+  std::vector<std::map<std::pair<int, std::string>, bool>> visible;
+  for (int c = 0; c < 3; ++c)
+    visible.push_back(ReadVisibility(scene / "truth2d" / ("cam" + std::to_string(c) + ".csv")));
+  double sse = 0.0;
+  for (int f = 0; f < std::min(got.num_frames(), truth.num_frames()); ++f) {
+    for (int m = 0; m < got.num_markers(); ++m) {
+      const std::string& name = got.name(m);
+      const std::optional<int> t = truth.FindMarker(name);
+      EXPECT_TRUE(t.has_value()) << name;
+      if (!t) continue;
+      int cams = 0;
+      for (const auto& v : visible) {
+        const auto it = v.find({f, name});
+        cams += it != v.end() && it->second;
+      }
+      a.eligible += cams >= 2;
+      if (!got.valid(f, m)) continue;
+      // (truth2d's `visible` is strict: a card partly hidden counts as not visible, but the
+      // detector may still read it, so a tracked marker may have cams < 2.)
+      const double e = (got.position(f, m) - truth.position(f, *t)).norm();
+      sse += e * e;
+      a.max_mm = std::max(a.max_mm, 1000.0 * e);
+      ++a.tracked;
+      a.eligible_tracked += cams >= 2;
+    }
+  }
+  a.rms_mm = a.tracked ? 1000.0 * std::sqrt(sse / a.tracked) : 0.0;
+  std::printf(
+      "%s: 3D RMS %.3f mm (max %.3f mm) over %d tracked; recall %d of %d (%.1f %%) "
+      "marker-frames visible in 2+ cameras\n",
+      scene.filename().c_str(), a.rms_mm, a.max_mm, a.tracked, a.eligible_tracked, a.eligible,
+      100.0 * a.recall());
+  return a;
+}
+
+// The 90 deg arc at 4 m (2.5-5 m from the markers). Measured: 3D RMS 0.464 mm (max 0.947 mm)
+// over 8 tracked values; every marker detected in 2+ cameras is triangulated (the command's
+// recall 100 %, reprojection RMS 0.02 px), but against the truth only 6 of 21 marker-frames
+// visible to 2+ cameras are tracked (29 %): the detector misses most of these 14-20 px tags
+// (vision/detect), far from the 99 %.
+TEST_F(TrackCommandTest, TracksRenderedTagsWithinAMillimetre) {
+  std::string text;
+  const Accuracy a = TrackAndCompare(dir_->path(), Arc(), dir_->path() / "arc.csv", &text);
+  std::printf("%s", text.c_str());
+  EXPECT_NE(text.find("recall 100.0%"), std::string::npos) << text;
+  ASSERT_GE(a.tracked, 5);
+  EXPECT_LT(a.rms_mm, 1.0);
+  EXPECT_LT(a.max_mm, 2.0);
+  EXPECT_GE(a.eligible, 15);
+  EXPECT_GE(a.recall(), 0.2);  // measured 0.29: detection-limited (see above)
+}
+
+// The preset as it is. Measured: 3 marker-frames visible to 2+ cameras (spread_07), none
+// detected in two cameras, so nothing is tracked, and nothing is invented.
+TEST_F(TrackCommandTest, PresetRigTracksOnlyWhatTwoCamerasDetect) {
+  std::string text;
+  const Accuracy a = TrackAndCompare(dir_->path(), Scene(), dir_->path() / "preset.c3d", &text);
+  EXPECT_NE(text.find("wrote"), std::string::npos) << text;
+  EXPECT_LE(a.eligible, 10);
+  if (a.tracked > 0) {
+    EXPECT_LT(a.max_mm, 2.0);
+  }
+}
+
+TEST_F(TrackCommandTest, CameraCountOrderAndSizeMismatchesAreClearErrors) {
+  const fs::path out = dir_->path() / "bad.csv";
+  RunResult r =
+      RunMeshsteer(dir_->path(), Track(Scene() / "rig.yaml", Cameras({"cam0", "cam1"}), out));
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("the rig has 3 cameras (cam0 cam1 cam2) but 2 videos"), std::string::npos)
+      << r.err;
+
+  r = RunMeshsteer(dir_->path(),
+                   Track(Scene() / "rig.yaml", Cameras({"cam1", "cam0", "cam2"}), out));
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("rig's order"), std::string::npos) << r.err;
+
+  // A rig calibrated at another size.
+  CameraRig rig = ReadRig((Scene() / "rig.yaml").string());
+  rig.cameras[1].camera = Camera(640, 360, rig.cameras[1].camera.params());
+  const fs::path small = dir_->path() / "rig_640.yaml";
+  WriteRig(small.string(), rig);
+  r = RunMeshsteer(dir_->path(), Track(small, Cameras({"cam0", "cam1", "cam2"}), out));
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("the video is 1280x720 but rig camera 'cam1'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(TrackCommandTest, UnreadableVideoIsAClearError) {
+  const fs::path bad = dir_->path() / "cam2.avi";
+  std::ofstream(bad) << "not a video\n";
+  const fs::path out = dir_->path() / "bad2.csv";
+  const RunResult r =
+      RunMeshsteer(dir_->path(), "track --rig " + Q(Scene() / "rig.yaml") + " --markers " +
+                                     Q(Scene() / "markers.yaml") + Cameras({"cam0", "cam1"}) +
+                                     " --camera " + Q(bad) + " -o " + Q(out));
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("cam2.avi"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// A video cut in half: the frames before the break are tracked, and the message says where.
+TEST_F(TrackCommandTest, TruncatedVideoIsProcessedUpToTheBreak) {
+  const fs::path cut = dir_->path() / "cut";
+  fs::create_directories(cut);
+  for (const char* n : {"cam0.avi", "cam1.avi"}) fs::copy_file(Arc() / n, cut / n);
+  const std::string video = Slurp(Arc() / "cam2.avi");
+  std::ofstream(cut / "cam2.avi", std::ios::binary) << video.substr(0, video.size() / 2);
+  const fs::path out = dir_->path() / "cut.trc";
+  const RunResult r = RunMeshsteer(
+      dir_->path(), Track(Arc() / "rig.yaml", Cameras({"cam0", "cam1", "cam2"}, cut), out, Arc()));
+  ASSERT_EQ(r.status, 0) << r.err << r.out;
+  EXPECT_NE(r.out.find("warning: " + (cut / "cam2.avi").string() + ": stopped at frame"),
+            std::string::npos)
+      << r.out;
+  const MarkerTrajectories got = ReadMarkers(out.string());
+  EXPECT_EQ(got.num_frames(), 3);  // cameras 0 and 1 carry on after camera 2 broke
+  EXPECT_GT(got.CountValid(), 0);
+}
+
+TEST_F(TrackCommandTest, SpecWithoutTrackingListIsAClearError) {
+  const RunResult r = RunMeshsteer(
+      dir_->path(), "track --rig " + Q(Scene() / "rig.yaml") + " --markers " +
+                        Q(Scene() / "marker_spec.yaml") + Cameras({"cam0", "cam1", "cam2"}) +
+                        " -o " + Q(dir_->path() / "nospec.csv"));
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("marker_spec.yaml: expected a `tracking:` section"), std::string::npos)
+      << r.err;
+}
+
+}  // namespace
+}  // namespace meshsteer

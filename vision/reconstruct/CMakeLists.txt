@@ -1,0 +1,13 @@
+# vision/reconstruct: triangulation of 3D markers from calibrated views, and the tracking spec
+# (issue 6). Ceres and yaml-cpp stay private: public headers need Eigen and core only.
+meshsteer_add_library(meshsteer_reconstruct
+  SRCS
+    tag_centre.cc
+    tracking_spec.cc
+    triangulate.cc
+  DEPS meshsteer_core
+  PRIVATE_DEPS Ceres::ceres yaml-cpp)
+
+# The OpenCV baseline (cv::triangulatePoints) is a test-only dependency.
+meshsteer_add_test(reconstruct_triangulate_test SRCS triangulate_test.cc
+                   DEPS meshsteer_reconstruct opencv_core opencv_calib3d)
