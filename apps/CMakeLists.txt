@@ -3,6 +3,8 @@ meshsteer_add_library(meshsteer_commands
   SRCS
     board.cc
     calibrate.cc
+    cameras.cc
+    record.cc
     animate.cc
     command_util.cc
     convert.cc
@@ -19,7 +21,7 @@ meshsteer_add_library(meshsteer_commands
     train.cc
   DEPS meshsteer_marker_formats meshsteer_mesh_io meshsteer_evaluation meshsteer_calib
        meshsteer_sample_data meshsteer_scene meshsteer_transfer meshsteer_transfer_heldout
-       meshsteer_render meshsteer_capture meshsteer_detect meshsteer_reconstruct opencv_core opencv_imgproc opencv_imgcodecs)
+       meshsteer_render meshsteer_capture meshsteer_detect meshsteer_reconstruct opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 
 meshsteer_add_executable(meshsteer SRCS main.cc DEPS meshsteer_commands CLI11::CLI11)
 
@@ -63,4 +65,13 @@ if(TARGET apps_track_commands_test)
   target_compile_definitions(apps_track_commands_test PRIVATE
                              MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")
   add_dependencies(apps_track_commands_test meshsteer)
+endif()
+
+# Capture commands (issue 6): cameras and record against the emulated V4L2 device, including an
+# unplug mid-recording and SIGTERM/SIGKILL of a recording child process (a few seconds).
+meshsteer_add_test(apps_capture_commands_test SRCS capture_commands_test.cc
+                   DEPS meshsteer_commands meshsteer_capture meshsteer_emulated_v4l2)
+if(TARGET apps_capture_commands_test)
+  target_compile_definitions(apps_capture_commands_test PRIVATE MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")
+  add_dependencies(apps_capture_commands_test meshsteer)
 endif()

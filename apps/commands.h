@@ -151,6 +151,38 @@ struct TrackCommandOptions {
 int RunTrack(const TrackCommandOptions& options, std::ostream& out);
 // --- end track ---
 
+// --- capture (issue 6): apps/cameras.cc, apps/record.cc ---
+// V4L2 devices go through capture::CurrentV4l2Syscalls(), so tests install the emulated device.
+struct CamerasOptions {
+  std::vector<std::string> devices;  // empty: every /dev/video* node
+  bool controls = true;              // also list the controls
+};
+// Lists devices, capabilities, formats with sizes and rates, and controls. Status 1 with a
+// message when no device exists; a node that cannot be opened is reported on its line.
+int RunCameras(const CamerasOptions& options, std::ostream& out);
+
+struct RecordOptions {
+  std::vector<std::string> cameras;  // /dev/videoN, one per camera (cam0, cam1, ... in the take)
+  std::string output;                // the take folder
+  std::string size;                  // "WxH"; empty: the driver's current size
+  double rate_hz = 0;                // 0: the driver's current rate
+  std::string format;                // mjpg | yuyv; empty: MJPG if offered, else YUYV
+  std::int64_t frames = 0;           // stop after this many frames per camera (0: no limit)
+  double seconds = 0;                // stop after this long (0: no limit); neither: until Ctrl-C
+  bool lock_controls = true;         // auto exposure / focus / white balance off where present
+  int buffers = 4;
+  int timeout_ms = 2000;             // a camera silent this long has stalled (it stops)
+  bool force = false;                // replace an existing take
+  bool progress = true;
+  void Check() const;                // InputError for bad values
+};
+// Records every camera on its own thread into TAKE/camK.avi (MJPEG passed through; YUYV as raw
+// YUY2) and TAKE/camK.csv (one line a frame, flushed as it goes), then TAKE/take.txt. SIGINT and
+// SIGTERM stop cleanly. Status 0 when every camera recorded to the end, 2 when one stopped early
+// (unplugged, stalled, disk full): the message says which and at which frame.
+int RunRecord(const RecordOptions& options, std::ostream& out);
+// --- end capture ---
+
 struct SynthOptions {
   bool list = false;
   std::string preset;

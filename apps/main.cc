@@ -336,10 +336,45 @@ int main(int argc, char** argv) {
   board_cmd->callback([&] { status = meshsteer::RunBoard(board, std::cout); });
   // --- end calibration ---
 
+  // --- capture (issue 6) ---
+  meshsteer::CamerasOptions cameras;
+  bool cameras_no_controls = false;
+  CLI::App* cameras_cmd = app.add_subcommand("cameras", "list V4L2 cameras: capabilities, formats, sizes, rates, controls");
+  cameras_cmd->add_option("devices", cameras.devices, "device nodes (default: every /dev/video*)");
+  cameras_cmd->add_flag("--no-controls", cameras_no_controls, "leave out the controls");
+  cameras_cmd->callback([&] {
+    cameras.controls = !cameras_no_controls;
+    status = meshsteer::RunCameras(cameras, std::cout);
+  });
+
+  meshsteer::RecordOptions record;
+  bool record_no_lock = false, record_quiet = false;
+  CLI::App* record_cmd = app.add_subcommand(
+      "record", "record webcams into a take folder: camK.avi (MJPEG passed through) + camK.csv timestamps");
+  record_cmd->add_option("--camera", record.cameras, "a V4L2 device, once per camera (/dev/video0)")->required();
+  record_cmd->add_option("-o,--output", record.output, "take folder to write")->required();
+  record_cmd->add_option("--size", record.size, "WIDTHxHEIGHT, e.g. 1280x720 (default: the camera's current)");
+  record_cmd->add_option("--rate", record.rate_hz, "frames per second (default: the camera's current)")
+      ->check(CLI::Range(0.0, 1000.0));
+  record_cmd->add_option("--format", record.format, "mjpg or yuyv (default: mjpg if offered)");
+  record_cmd->add_option("--frames", record.frames, "stop after this many frames per camera")
+      ->check(CLI::NonNegativeNumber);
+  record_cmd->add_option("--seconds", record.seconds, "stop after this many seconds")->check(CLI::NonNegativeNumber);
+  record_cmd->add_option("--buffers", record.buffers, "mmap buffers per camera")->capture_default_str();
+  record_cmd->add_option("--timeout", record.timeout_ms, "ms without a frame before a camera counts as stalled")
+      ->capture_default_str();
+  record_cmd->add_flag("--no-lock", record_no_lock, "keep automatic exposure, focus and white balance");
+  record_cmd->add_flag("--quiet", record_quiet, "no progress bar");
+  record_cmd->add_flag("--force", record.force, "replace an existing take");
+  record_cmd->callback([&] {
+    record.lock_controls = !record_no_lock;
+    record.progress = !record_quiet;
+    status = meshsteer::RunRecord(record, std::cout);
+  });
+  // --- end capture ---
+
   // Names reserved for the commands that later stages bring.
   const std::map<std::string, std::string> planned = {
-      {"cameras", "list V4L2 cameras, formats and controls"},
-      {"record", "record synchronised webcam videos"},
       {"run", "videos to mesh animation in one command"},
       {"live", "steer a mesh live from cameras"},
   };

@@ -9,6 +9,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/error.h"
+#include "vision/capture/v4l2_frame_source.h"
 
 namespace meshsteer::capture {
 namespace {
@@ -165,6 +166,7 @@ bool IsImagePath(const std::string& path) {
 }
 
 std::unique_ptr<FrameSource> OpenFrameSource(const std::string& path) {
+  if (IsV4l2DevicePath(path)) return OpenV4l2FrameSource(path);  // a live camera (v4l2_frame_source.h)
   std::error_code ec;
   if (!fs::exists(path, ec)) ThrowInputError(path, "", "no such file or folder");
   if (fs::is_directory(path, ec)) {

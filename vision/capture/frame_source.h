@@ -50,7 +50,8 @@ class FrameSource {
   virtual const std::string& end_message() const = 0;
 };
 
-// A video file, an image folder or a single image, judged by the path. Throws InputError for a
+// A video file, an image folder or a single image, judged by the path; a V4L2 device path
+// ("/dev/videoN") opens the live camera with default options (v4l2_frame_source.h). Throws InputError for a
 // missing path, a file OpenCV cannot open, an empty folder or images of different sizes.
 std::unique_ptr<FrameSource> OpenFrameSource(const std::string& path);
 
