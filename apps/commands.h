@@ -137,7 +137,9 @@ int RunDetect(const DetectCommandOptions& options, std::ostream& out);
 // --- track (issue 6): apps/track.cc ---
 struct TrackCommandOptions {
   std::string rig;                   // rig YAML (calib/rig_io.h)
-  std::string markers;               // markers.yaml with a `tracking:` list (tag ids)
+  std::string markers;               // markers.yaml with a `tracking:` list (tag ids or colours)
+  std::string reference;             // colour markers sharing a colour: a mesh whose vertices the
+                                     // spec names, or a model (.msm), gives their layout
   std::vector<std::string> cameras;  // one video (or image folder) per rig camera, in rig order
   std::string output;                // .c3d / .trc / .csv
   std::string family;                // tag family; empty = the spec's, else tag36h11
@@ -145,6 +147,7 @@ struct TrackCommandOptions {
   int max_hamming = 1;
   double max_reprojection_error_px = 4.0;  // views beyond this are outliers
   int max_frames = 0;                // 0 = all
+  int fill_gap_frames = 5;           // interpolate gaps up to this long (0 = none)
   int threads = 2;                   // detection threads (cameras are split over them)
   bool force = false;
 };

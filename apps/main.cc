@@ -234,12 +234,15 @@ int main(int argc, char** argv) {
   // --- track (issue 6) ---
   meshsteer::TrackCommandOptions track;
   CLI::App* track_cmd = app.add_subcommand(
-      "track", "track AprilTag markers in synchronised videos and triangulate them into 3D "
-               "marker trajectories (C3D, TRC, CSV)");
+      "track", "track AprilTag or colour markers in synchronised videos and triangulate them "
+               "into 3D marker trajectories (C3D, TRC, CSV)");
   track_cmd->add_option("--rig", track.rig, "calibrated rig (YAML, meshsteer calibrate)")->required();
   track_cmd->add_option("--markers", track.markers,
-                        "marker spec with tag ids (the markers.yaml of meshsteer synth)")
+                        "marker spec with tag ids or colours (the markers.yaml of meshsteer synth)")
       ->required();
+  track_cmd->add_option("--reference", track.reference,
+                        "colour markers sharing a colour: their layout, from a mesh whose vertices "
+                        "the spec names or from a trained model (.msm)");
   track_cmd->add_option("--camera", track.cameras,
                         "one video (or image folder) per rig camera, in the rig's order")
       ->required();
@@ -255,6 +258,10 @@ int main(int argc, char** argv) {
                         "views farther than this from the triangulated point are outliers (px)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  track_cmd->add_option("--fill-gaps", track.fill_gap_frames,
+                        "interpolate gaps of at most this many frames (0 = none); longer gaps stay missing")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000));
   track_cmd->add_option("--max-frames", track.max_frames, "stop after this many frames (0 = all)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

@@ -1,7 +1,7 @@
-// meshsteer track: AprilTag markers in synchronised videos -> 3D marker trajectories.
+// meshsteer track: AprilTag or colour markers in synchronised videos -> 3D marker trajectories.
 //
 //   meshsteer track --rig rig.yaml --markers markers.yaml --camera cam0.avi --camera cam1.avi
-//                   --camera cam2.avi -o take.c3d
+//                   --camera cam2.avi -o take.c3d [--reference MESH|MODEL]
 //
 // The videos are given in the rig's camera order and matched frame by frame by index. Per frame
 // and camera: AprilTag detection at full resolution with edge refinement in undistorted
@@ -9,6 +9,10 @@
 // per marker: triangulation from every camera that saw it (vision/reconstruct/triangulate.h). A
 // marker seen by fewer than 2 cameras is missing in that frame. A truncated video is processed up
 // to where it breaks; the message says where.
+// Colour markers (spec kind sphere): blobs of the spec's colours (vision/detect), identities
+// across cameras and over time by vision/reconstruct/colour_tracker.h; markers sharing a colour
+// are told apart at the start by the reference layout (--reference: a mesh whose vertices the
+// spec names, or a trained model).
 #include <algorithm>
 #include <cstdio>
 #include <exception>
@@ -22,7 +26,11 @@
 #include "core/error.h"
 #include "core/formats/marker_io.h"
 #include "vision/capture/frame_source.h"
+#include "transfer/mesh_io.h"
+#include "transfer/model.h"
 #include "vision/detect/apriltag_detector.h"
+#include "vision/detect/colour_marker_detector.h"
+#include "vision/reconstruct/colour_tracker.h"
 #include "vision/reconstruct/tag_centre.h"
 #include "vision/reconstruct/tracking_spec.h"
 #include "vision/reconstruct/triangulate.h"
@@ -41,7 +49,8 @@ std::string RigNames(const CameraRig& rig) {
 // Per camera: its source, its detector and the state of the last frame.
 struct CameraStream {
   std::unique_ptr<capture::FrameSource> source;
-  std::unique_ptr<detect::AprilTagDetector> detector;
+  std::unique_ptr<detect::AprilTagDetector> detector;               // tags
+  std::unique_ptr<detect::ColourMarkerDetector> colour_detector;    // or colour markers
   bool alive = true;
   std::int64_t frames = 0;
   std::int64_t tags = 0;           // detections of spec markers
@@ -61,8 +70,16 @@ void ProcessCamera(const CameraRig& rig, const reconstruct::TrackingSpec& spec, 
     return;
   }
   const Camera& camera = rig.cameras[c].camera;
-  const detect::TagDetectionResult r = s->detector->Detect(frame.view(), &camera);
   FrameObservations& obs = s->observations;
+  if (s->colour_detector) {
+    const detect::ColourMarkerResult r = s->colour_detector->Detect(frame.view(), &camera);
+    obs = detect::ToFrameObservations(r, CameraId(c), frame.index, frame.timestamp_s);
+    s->tags += static_cast<std::int64_t>(obs.observations.size());
+    ++s->frames;
+    s->has_frame = true;
+    return;
+  }
+  const detect::TagDetectionResult r = s->detector->Detect(frame.view(), &camera);
   obs = FrameObservations();
   obs.camera = CameraId(c);
   obs.frame_index = frame.index;
@@ -80,6 +97,38 @@ void ProcessCamera(const CameraRig& rig, const reconstruct::TrackingSpec& spec, 
   }
   ++s->frames;
   s->has_frame = true;
+}
+
+// The markers' layout for telling same-coloured markers apart: the spec's vertices in a mesh's
+// first frame, or in a trained model's rest mesh (by name). Empty without --reference.
+Eigen::Matrix3Xd ReferenceLayout(const std::string& path, const reconstruct::TrackingSpec& spec,
+                                 const std::string& spec_path) {
+  const int m = static_cast<int>(spec.markers.size());
+  if (path.empty()) return Eigen::Matrix3Xd();
+  Eigen::Matrix3Xd layout(3, m);
+  if (fs::path(path).extension() == ".msm") {
+    const Model model = LoadModel(path);
+    for (int k = 0; k < m; ++k) {
+      const auto it = std::find(model.spec.names.begin(), model.spec.names.end(), spec.markers[k].name);
+      if (it == model.spec.names.end())
+        ThrowInputError(path, "",
+                        "the model has no marker '" + spec.markers[k].name + "' of " + spec_path +
+                            ": was it trained with another marker spec?");
+      layout.col(k) = model.rest.col(model.spec.vertices[it - model.spec.names.begin()]);
+    }
+    return layout;
+  }
+  const MeshSequence mesh = ReadMeshSequence(path);
+  for (int k = 0; k < m; ++k) {
+    const int v = spec.markers[k].vertex;
+    if (v < 0 || v >= mesh.num_vertices())
+      ThrowInputError(spec_path, "marker " + spec.markers[k].name,
+                      v < 0 ? "--reference needs the marker's `vertex:`"
+                            : "vertex " + std::to_string(v) + " is outside the reference mesh " +
+                                  path + " (" + std::to_string(mesh.num_vertices()) + " vertices)");
+    layout.col(k) = mesh.frames[0].col(v);
+  }
+  return layout;
 }
 
 }  // namespace
@@ -131,6 +180,32 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
                               : (spec.tag_family.empty() ? "tag36h11" : spec.tag_family));
   det.quad_decimate = options.decimate;
   det.max_hamming = options.max_hamming;
+  detect::ColourMarkerDetectorOptions colour_options;
+  for (int c = 0; c < spec.num_colours(); ++c) {
+    detect::ColourRange range;
+    range.id = c;
+    range.name = spec.ColourName(c);
+    range.hue_deg = spec.ColourHue(c);
+    range.hue_tolerance_deg = spec.ColourTolerance(c);
+    colour_options.colours.push_back(range);
+  }
+  std::optional<reconstruct::ColourMarkerTracker> colour_tracker;
+  if (spec.spheres()) {
+    std::vector<int> marker_colour;
+    for (const reconstruct::TrackedMarker& m : spec.markers) marker_colour.push_back(m.colour_id);
+    reconstruct::ColourTrackerOptions tracker_options;
+    tracker_options.triangulation = tri;
+    try {
+      colour_tracker.emplace(rig, marker_colour, ReferenceLayout(options.reference, spec, options.markers),
+                             tracker_options);
+    } catch (const InputError& e) {
+      if (options.reference.empty())
+        ThrowInputError(options.markers, "",
+                        std::string(e.what()) + "; give --reference MESH (the mesh the spec's "
+                                                "vertices belong to) or --reference MODEL.msm");
+      throw;
+    }
+  }
   std::vector<CameraStream> streams(num_cameras);
   std::int64_t expected_frames = 0;
   for (int c = 0; c < num_cameras; ++c) {
@@ -143,7 +218,8 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
                           std::to_string(s.source->height()) + " but rig camera '" +
                           rig.cameras[c].name + "' (" + options.rig + ") is calibrated for " +
                           std::to_string(cam.width_px()) + "x" + std::to_string(cam.height_px()));
-    s.detector = detect::AprilTagDetector::Create(det);
+    if (spec.spheres()) s.colour_detector = detect::ColourMarkerDetector::Create(colour_options);
+    else s.detector = detect::AprilTagDetector::Create(det);
     expected_frames = std::max(expected_frames, s.source->frame_count());
   }
   if (options.max_frames > 0)
@@ -180,7 +256,8 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
         if (s.has_frame) per_camera.push_back(s.observations);
       if (per_camera.empty()) break;  // every source has ended
       reconstruct::FrameTriangulation ft =
-          reconstruct::TriangulateFrame(rig, per_camera, num_markers, tri);
+          colour_tracker ? colour_tracker->Track(per_camera, 1.0 / rate_hz)
+                         : reconstruct::TriangulateFrame(rig, per_camera, num_markers, tri);
       for (int m = 0; m < num_markers; ++m) {
         const reconstruct::TriangulationResult& r = ft.points[m];
         if (r.status == reconstruct::TriangulationStatus::kTooFewViews) continue;
@@ -204,6 +281,29 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   for (int f = 0; f < static_cast<int>(frames.size()); ++f)
     for (int m = 0; m < num_markers; ++m)
       if (frames[f].markers.valid[m]) trajectories.Set(f, m, frames[f].markers.positions_m.col(m));
+  // Short gaps (both ends tracked, at most fill_gap_frames long) are interpolated linearly;
+  // longer gaps stay missing.
+  long filled = 0;
+  int filled_gaps = 0;
+  if (options.fill_gap_frames > 0) {
+    for (int m = 0; m < num_markers; ++m) {
+      int last = -1;
+      for (int f = 0; f < trajectories.num_frames(); ++f) {
+        if (!trajectories.valid(f, m)) continue;
+        const int gap = f - last - 1;
+        if (last >= 0 && gap > 0 && gap <= options.fill_gap_frames) {
+          const Eigen::Vector3d a = trajectories.position(last, m), b = trajectories.position(f, m);
+          for (int g = last + 1; g < f; ++g) {
+            const double w = static_cast<double>(g - last) / (f - last);
+            trajectories.Set(g, m, (1 - w) * a + w * b);
+          }
+          filled += gap;
+          ++filled_gaps;
+        }
+        last = f;
+      }
+    }
+  }
   trajectories.description =
       "meshsteer track: " + std::to_string(num_cameras) + " cameras, rig " + options.rig;
   WriteMarkers(options.output, trajectories, format);
@@ -213,7 +313,7 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   for (int c = 0; c < num_cameras; ++c) {
     const CameraStream& s = streams[c];
     out << rig.cameras[c].name << " (" << s.source->name() << "): " << s.frames << " frames, "
-        << s.tags << " marker detections";
+        << s.tags << (spec.spheres() ? " blobs of the spec's colours" : " marker detections");
     if (s.foreign_tags > 0) out << ", " << s.foreign_tags << " tags not in the spec";
     out << "\n";
     if (!s.source->end_message().empty()) warnings.push_back(s.source->end_message());
@@ -221,14 +321,34 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       warnings.push_back(rig.cameras[c].name + " (" + s.source->name() +
                          ") saw no marker of the spec in " + std::to_string(s.frames) + " frames");
   }
-  out << "marker      tag  2+cams  tracked  recall  views  reproj_rms_px\n";
+  if (colour_tracker) {
+    const reconstruct::ColourTrackerStats& st = colour_tracker->stats();
+    out << "colour tracking: " << st.points << " points from " << st.candidates
+        << " epipolar pairs, " << st.assigned << " given to markers, " << st.unassigned
+        << " outside every gate; ";
+    if (st.start_frame < 0) {
+      warnings.push_back("the colour markers were never labelled: no frame showed enough of them "
+                         "clearly (at least 75 % of the markers in 2+ cameras)");
+      out << "never labelled\n";
+    } else {
+      out << "labelled at frame " << st.start_frame + 1;
+      if (st.start_second_residual_m > 0)
+        out << " (layout fit RMS " << st.start_residual_m << ", next best labelling "
+            << st.start_second_residual_m << ")";
+      out << "\n";
+    }
+  }
+  out << (spec.spheres() ? "marker   colour  2+cams  tracked  recall  views  reproj_rms_px\n"
+                         : "marker      tag  2+cams  tracked  recall  views  reproj_rms_px\n");
   int total_seen = 0, total_tracked = 0;
   double total_rms = 0.0;
   for (int m = 0; m < num_markers; ++m) {
     char line[160];
     const double recall = seen2[m] ? 100.0 * tracked[m] / seen2[m] : 0.0;
-    std::snprintf(line, sizeof(line), "%-10s %4d  %6d  %7d  %5.1f%%  %5.2f  %13.3f\n",
-                  spec.markers[m].name.c_str(), spec.markers[m].tag_id, seen2[m], tracked[m],
+    const std::string id =
+        spec.spheres() ? spec.markers[m].colour : std::to_string(spec.markers[m].tag_id);
+    std::snprintf(line, sizeof(line), "%-10s %6s  %6d  %7d  %5.1f%%  %5.2f  %13.3f\n",
+                  spec.markers[m].name.c_str(), id.c_str(), seen2[m], tracked[m],
                   recall, tracked[m] ? static_cast<double>(views_used[m]) / tracked[m] : 0.0,
                   tracked[m] ? rms_sum[m] / tracked[m] : 0.0);
     out << line;
@@ -244,6 +364,9 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
                 total_tracked ? total_rms / total_tracked : 0.0);
   out << summary;
   for (const std::string& w : warnings) out << "warning: " << w << "\n";
+  if (filled > 0)
+    out << "filled " << filled << " values in " << filled_gaps << " gaps of at most "
+        << options.fill_gap_frames << " frames by linear interpolation (--fill-gaps)\n";
   out << "wrote " << options.output << ": " << frames.size() << " frames, " << num_markers
       << " markers, " << trajectories.CountValid() << " values\n";
   return 0;

@@ -2,6 +2,7 @@
 # (issue 6). Ceres and yaml-cpp stay private: public headers need Eigen and core only.
 meshsteer_add_library(meshsteer_reconstruct
   SRCS
+    colour_tracker.cc
     tag_centre.cc
     tracking_spec.cc
     triangulate.cc
@@ -11,3 +12,6 @@ meshsteer_add_library(meshsteer_reconstruct
 # The OpenCV baseline (cv::triangulatePoints) is a test-only dependency.
 meshsteer_add_test(reconstruct_triangulate_test SRCS triangulate_test.cc
                    DEPS meshsteer_reconstruct opencv_core opencv_calib3d)
+
+meshsteer_add_test(reconstruct_colour_tracker_test SRCS colour_tracker_test.cc
+                   DEPS meshsteer_reconstruct)

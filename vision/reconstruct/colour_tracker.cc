@@ -1,0 +1,612 @@
+#include "vision/reconstruct/colour_tracker.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <map>
+#include <set>
+
+#include "core/error.h"
+
+namespace meshsteer::reconstruct {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// One detection of the colour in one camera entry.
+struct Blob {
+  Eigen::Vector2d px = Eigen::Vector2d::Zero();
+  Eigen::Vector2d xy = Eigen::Vector2d::Zero();  // undistorted normalised
+  bool ok = false;
+};
+
+struct Candidate {
+  std::vector<int> blob_of_entry;  // per camera entry: blob index or -1
+  int views = 0;
+  bool in_gate = false;  // near a tracked marker's predicted position
+  double prediction_distance = kInf;  // to the nearest such position (metres)
+  double error_px = 0;  // sum of reprojection errors
+};
+
+double ReprojectionError(const CameraRig& rig, CameraId camera, const Eigen::Vector3d& x,
+                         const Eigen::Vector2d& px) {
+  const RigCamera& c = rig.camera(camera);
+  const Eigen::Vector3d in_cam = c.cam_from_world * x;
+  if (!(in_cam.z() > 1e-6)) return kInf;
+  const std::optional<Eigen::Vector2d> p = c.camera.Project(in_cam);
+  return p ? (*p - px).norm() : kInf;
+}
+
+// Best assignment of markers to points (cost[m][p], kInf = not allowed) maximising the number
+// assigned, then minimising the summed cost. Exhaustive for small sets, greedy otherwise.
+std::vector<int> Assign(const std::vector<std::vector<double>>& cost, int num_points) {
+  const int n = static_cast<int>(cost.size());
+  std::vector<int> best(n, -1), current(n, -1);
+  if (n <= 6 && num_points <= 8) {
+    int best_count = -1;
+    double best_cost = kInf;
+    std::vector<bool> used(num_points, false);
+    std::function<void(int, int, double)> search = [&](int m, int count, double sum) {
+      if (m == n) {
+        if (count > best_count || (count == best_count && sum < best_cost)) {
+          best_count = count;
+          best_cost = sum;
+          best = current;
+        }
+        return;
+      }
+      current[m] = -1;
+      search(m + 1, count, sum);
+      for (int p = 0; p < num_points; ++p) {
+        if (used[p] || !(cost[m][p] < kInf)) continue;
+        used[p] = true;
+        current[m] = p;
+        search(m + 1, count + 1, sum + cost[m][p]);
+        used[p] = false;
+        current[m] = -1;
+      }
+    };
+    search(0, 0, 0.0);
+    return best;
+  }
+  std::vector<std::tuple<double, int, int>> pairs;
+  for (int m = 0; m < n; ++m)
+    for (int p = 0; p < num_points; ++p)
+      if (cost[m][p] < kInf) pairs.emplace_back(cost[m][p], m, p);
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<bool> used(num_points, false);
+  for (const auto& [c, m, p] : pairs)
+    if (best[m] < 0 && !used[p]) {
+      best[m] = p;
+      used[p] = true;
+    }
+  return best;
+}
+
+// RMS residual of the best similarity transform mapping the reference columns onto the
+// points (pairs with a finite reference only; kInf with fewer than 4).
+double SimilarityResidual(const std::vector<Eigen::Vector3d>& reference,
+                          const std::vector<Eigen::Vector3d>& points) {
+  const int n = static_cast<int>(reference.size());
+  if (n < 4) return kInf;
+  Eigen::Matrix3Xd a(3, n), b(3, n);
+  for (int i = 0; i < n; ++i) {
+    a.col(i) = reference[i];
+    b.col(i) = points[i];
+  }
+  const Eigen::Matrix4d t = Eigen::umeyama(a, b, true);
+  const Eigen::Matrix3Xd mapped = (t.topLeftCorner<3, 3>() * a).colwise() + t.topRightCorner<3, 1>();
+  return std::sqrt((mapped - b).colwise().squaredNorm().mean());
+}
+
+}  // namespace
+
+std::string ColourTrackerOptions::Check() const {
+  if (!(max_pair_error_px > 0)) return "max_pair_error_px must be > 0";
+  if (!(max_speed_m_s > 0)) return "max_speed_m_s must be > 0";
+  if (!(min_gate_m > 0) || !(max_gate_m >= min_gate_m)) return "need 0 < min_gate_m <= max_gate_m";
+  if (max_prediction_frames < 0) return "max_prediction_frames must be >= 0";
+  if (!(min_start_fraction > 0 && min_start_fraction <= 1)) return "min_start_fraction must be in (0, 1]";
+  if (!(start_margin >= 1)) return "start_margin must be >= 1";
+  return triangulation.Check();
+}
+
+ColourMarkerTracker::ColourMarkerTracker(const CameraRig& rig, std::vector<int> marker_colour,
+                                         Eigen::Matrix3Xd reference_layout,
+                                         const ColourTrackerOptions& options)
+    : rig_(rig), marker_colour_(std::move(marker_colour)), layout_(std::move(reference_layout)),
+      options_(options) {
+  if (const std::string why = options_.Check(); !why.empty())
+    ThrowInputError("colour tracker options", "", why);
+  const int m = static_cast<int>(marker_colour_.size());
+  if (m == 0) ThrowInputError("colour tracker", "", "no markers");
+  if (rig_.num_cameras() < 2) ThrowInputError("colour tracker", "", "needs a rig of 2 or more cameras");
+  if (layout_.cols() != 0 && layout_.cols() != m)
+    ThrowInputError("colour tracker", "",
+                    "the reference layout has " + std::to_string(layout_.cols()) +
+                        " markers, the spec " + std::to_string(m));
+  std::map<int, int> count;
+  for (int c : marker_colour_) ++count[c];
+  for (const auto& [c, n] : count) {
+    colours_.push_back(c);
+    if (n > 1 && layout_.cols() == 0)
+      ThrowInputError("colour tracker", "",
+                      std::to_string(n) + " markers share colour " + std::to_string(c) +
+                          ": their identities need a reference layout (marker positions in one "
+                          "pose, e.g. from the mesh the spec's vertices belong to)");
+  }
+  last_.assign(m, Eigen::Vector3d::Zero());
+  before_last_ = last_;
+  since_last_s_.assign(m, 0.0);
+  last_step_s_.assign(m, 0.0);
+  frames_lost_.assign(m, 0);
+  seen_once_.assign(m, false);
+  seen_twice_.assign(m, false);
+  snapshot_.assign(m, Eigen::Matrix3Xd::Zero(3, m));
+  snapshot_valid_.assign(m, std::vector<bool>(m, false));
+}
+
+std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
+    const std::vector<FrameObservations>& per_camera, int colour,
+    const std::vector<Prediction>& predictions) {
+  const int entries = static_cast<int>(per_camera.size());
+  std::vector<std::vector<Blob>> blobs(entries);
+  for (int e = 0; e < entries; ++e) {
+    const RigCamera& cam = rig_.camera(per_camera[e].camera);
+    for (const Observation2D& o : per_camera[e].observations) {
+      if (o.marker.value != colour || !o.pixel_px.allFinite()) continue;
+      Blob b;
+      b.px = o.pixel_px;
+      if (const auto ray = cam.camera.Unproject(o.pixel_px)) {
+        b.xy = ray->head<2>();
+        b.ok = true;
+      }
+      blobs[e].push_back(b);
+    }
+  }
+  const double gate = options_.max_pair_error_px;
+  std::vector<Candidate> candidates;
+  for (int i = 0; i < entries; ++i) {
+    for (int j = i + 1; j < entries; ++j) {
+      const CameraId ci = per_camera[i].camera, cj = per_camera[j].camera;
+      if (ci.value == cj.value) continue;
+      const std::vector<Rigid3> poses = {rig_.camera(ci).cam_from_world, rig_.camera(cj).cam_from_world};
+      for (int a = 0; a < static_cast<int>(blobs[i].size()); ++a) {
+        if (!blobs[i][a].ok) continue;
+        for (int b = 0; b < static_cast<int>(blobs[j].size()); ++b) {
+          if (!blobs[j][b].ok) continue;
+          const Eigen::Vector3d x = TriangulateDlt(poses, {blobs[i][a].xy, blobs[j][b].xy});
+          if (!x.allFinite()) continue;
+          const double ea = ReprojectionError(rig_, ci, x, blobs[i][a].px);
+          const double eb = ReprojectionError(rig_, cj, x, blobs[j][b].px);
+          if (!(ea < gate && eb < gate)) continue;
+          Candidate c;
+          c.blob_of_entry.assign(entries, -1);
+          c.blob_of_entry[i] = a;
+          c.blob_of_entry[j] = b;
+          c.views = 2;
+          c.error_px = ea + eb;
+          for (int k = 0; k < entries; ++k) {
+            if (k == i || k == j) continue;
+            int best = -1;
+            double best_e = gate;
+            for (int d = 0; d < static_cast<int>(blobs[k].size()); ++d) {
+              const double e = ReprojectionError(rig_, per_camera[k].camera, x, blobs[k][d].px);
+              if (e < best_e) {
+                best_e = e;
+                best = d;
+              }
+            }
+            if (best >= 0) {
+              c.blob_of_entry[k] = best;
+              ++c.views;
+              c.error_px += best_e;
+            }
+          }
+          for (const Prediction& p : predictions) {
+            const double d = (x - p.x).norm();
+            if (p.colour != colour || !(d < p.gate_m)) continue;
+            c.in_gate = true;
+            c.prediction_distance = std::min(c.prediction_distance, d);
+          }
+          candidates.push_back(std::move(c));
+        }
+      }
+    }
+  }
+  stats_.candidates += static_cast<long>(candidates.size());
+  // Most views first; then a point where a tracked marker is expected before one that is not,
+  // the nearest to its prediction first (with two cameras, same-coloured markers near each
+  // other's epipolar lines make ghost points, whose reprojection error can be as low).
+  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+    if (a.views != b.views) return a.views > b.views;
+    if (a.in_gate != b.in_gate) return a.in_gate;
+    if (a.in_gate && a.prediction_distance != b.prediction_distance)
+      return a.prediction_distance < b.prediction_distance;
+    return a.error_px / a.views < b.error_px / b.views;
+  });
+  std::vector<std::set<int>> used(entries);
+  std::vector<Point> points;
+  for (const Candidate& c : candidates) {
+    bool free = true;
+    for (int e = 0; e < entries && free; ++e)
+      if (c.blob_of_entry[e] >= 0 && used[e].count(c.blob_of_entry[e])) free = false;
+    if (!free) continue;
+    std::vector<PointView> views;
+    for (int e = 0; e < entries; ++e)
+      if (c.blob_of_entry[e] >= 0) views.push_back({per_camera[e].camera, blobs[e][c.blob_of_entry[e]].px});
+    TriangulationResult r = TriangulatePoint(rig_, views, options_.triangulation);
+    if (!r.ok()) continue;
+    for (int e = 0; e < entries; ++e)
+      if (c.blob_of_entry[e] >= 0) used[e].insert(c.blob_of_entry[e]);
+    points.push_back({r.x_in_world_m, std::move(r)});
+  }
+  stats_.points += static_cast<long>(points.size());
+  return points;
+}
+
+bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by_colour,
+                                std::vector<int>* point_of_marker) {
+  const int m = static_cast<int>(marker_colour_.size());
+  const int needed = std::max(4, static_cast<int>(std::ceil(options_.min_start_fraction * m)));
+  const int num_colours = static_cast<int>(colours_.size());
+  std::vector<std::vector<int>> markers_of(num_colours);
+  for (int k = 0; k < m; ++k)
+    markers_of[std::lower_bound(colours_.begin(), colours_.end(), marker_colour_[k]) - colours_.begin()]
+        .push_back(k);
+  int available = 0;
+  for (int c = 0; c < num_colours; ++c)
+    available += std::min<int>(markers_of[c].size(), points_by_colour[c].size());
+  if (available < needed) return false;
+
+  if (layout_.cols() == 0) {
+    // Unique colours (checked by the constructor): one point per colour, or wait.
+    for (int c = 0; c < num_colours; ++c)
+      if (points_by_colour[c].size() > 1) return false;
+    for (int c = 0; c < num_colours; ++c)
+      if (points_by_colour[c].size() == 1) (*point_of_marker)[markers_of[c][0]] = 0;
+    stats_.start_frame = frame_;
+    return true;
+  }
+
+  // Hypotheses from three anchor markers spread over the layout (farthest-point order): each
+  // choice of their points gives a similarity transform layout -> world; every marker then
+  // takes the nearest free point of its colour (optimal per colour), and transform and
+  // labelling are refined three times. The labelling with the lowest residual wins if the
+  // best different labelling is start_margin times worse.
+  std::vector<int> anchors;
+  {
+    std::vector<int> usable;
+    for (int k = 0; k < m; ++k) {
+      const int c = static_cast<int>(std::lower_bound(colours_.begin(), colours_.end(), marker_colour_[k]) - colours_.begin());
+      if (layout_.col(k).allFinite() && !points_by_colour[c].empty()) usable.push_back(k);
+    }
+    if (usable.size() < 4) return false;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (int k : usable) centre += layout_.col(k);
+    centre /= static_cast<double>(usable.size());
+    std::vector<double> nearest(usable.size(), kInf);
+    Eigen::Vector3d from = centre;
+    for (int a = 0; a < 5 && a < static_cast<int>(usable.size()); ++a) {
+      int far = -1;
+      double far_d = -1;
+      for (std::size_t i = 0; i < usable.size(); ++i) {
+        nearest[i] = std::min(nearest[i], (layout_.col(usable[i]) - from).norm());
+        if (nearest[i] > far_d) {
+          far_d = nearest[i];
+          far = static_cast<int>(i);
+        }
+      }
+      anchors.push_back(usable[far]);
+      from = layout_.col(usable[far]);
+      nearest[far] = -1;
+    }
+  }
+  auto colour_index = [&](int k) {
+    return static_cast<int>(std::lower_bound(colours_.begin(), colours_.end(), marker_colour_[k]) - colours_.begin());
+  };
+  // Labelling for a transform: per colour, the optimal assignment of its markers to its points.
+  auto label = [&](const Eigen::Matrix4d& t, std::vector<int>* labelling) {
+    labelling->assign(m, -1);
+    for (int c = 0; c < num_colours; ++c) {
+      std::vector<std::vector<double>> cost(markers_of[c].size(), std::vector<double>(points_by_colour[c].size(), kInf));
+      for (std::size_t i = 0; i < markers_of[c].size(); ++i) {
+        const int k = markers_of[c][i];
+        if (!layout_.col(k).allFinite()) continue;
+        const Eigen::Vector3d x = t.topLeftCorner<3, 3>() * layout_.col(k) + t.topRightCorner<3, 1>();
+        for (std::size_t p = 0; p < points_by_colour[c].size(); ++p) cost[i][p] = (points_by_colour[c][p].x - x).norm();
+      }
+      const std::vector<int> a = Assign(cost, static_cast<int>(points_by_colour[c].size()));
+      for (std::size_t i = 0; i < markers_of[c].size(); ++i) (*labelling)[markers_of[c][i]] = a[i];
+    }
+  };
+  auto fit = [&](const std::vector<int>& labelling, double* residual) {
+    std::vector<Eigen::Vector3d> ref, pts;
+    for (int k = 0; k < m; ++k)
+      if (labelling[k] >= 0) {
+        ref.push_back(layout_.col(k));
+        pts.push_back(points_by_colour[colour_index(k)][labelling[k]].x);
+      }
+    *residual = SimilarityResidual(ref, pts);
+    if (!(*residual < kInf)) return Eigen::Matrix4d(Eigen::Matrix4d::Identity());
+    Eigen::Matrix3Xd a(3, ref.size()), b(3, ref.size());
+    for (std::size_t i = 0; i < ref.size(); ++i) {
+      a.col(i) = ref[i];
+      b.col(i) = pts[i];
+    }
+    return Eigen::Matrix4d(Eigen::umeyama(a, b, true));
+  };
+  // Inliers of a transform: markers within tau of where it puts them, tau = 15 % of the
+  // layout's RMS radius (in the transform's scale); the others (limbs in another pose, ghost
+  // points, hidden markers) stay unlabelled and are labelled later.
+  double layout_radius = 0.0;
+  {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (int k = 0; k < m; ++k)
+      if (layout_.col(k).allFinite()) {
+        centre += layout_.col(k);
+        ++n;
+      }
+    centre /= std::max(n, 1);
+    for (int k = 0; k < m; ++k)
+      if (layout_.col(k).allFinite()) layout_radius += (layout_.col(k) - centre).squaredNorm();
+    layout_radius = std::sqrt(layout_radius / std::max(n, 1));
+  }
+  auto keep_inliers = [&](const Eigen::Matrix4d& t, std::vector<int>* labelling) {
+    const double tau = 0.15 * layout_radius * t.topLeftCorner<3, 3>().col(0).norm();
+    int count = 0;
+    for (int k = 0; k < m; ++k) {
+      if ((*labelling)[k] < 0) continue;
+      const Eigen::Vector3d x = t.topLeftCorner<3, 3>() * layout_.col(k) + t.topRightCorner<3, 1>();
+      if ((points_by_colour[colour_index(k)][(*labelling)[k]].x - x).norm() > tau) (*labelling)[k] = -1;
+      else ++count;
+    }
+    return count;
+  };
+  // Score: more inliers, then a lower residual.
+  struct Score {
+    int count = -1;
+    double residual = kInf;
+    bool Better(const Score& o) const { return count > o.count || (count == o.count && residual < o.residual); }
+  };
+  Score best, second;
+  std::vector<int> best_labelling;
+  const int needed_inliers = std::max(4, (m + 1) / 2);
+  const int na = static_cast<int>(anchors.size());
+  for (int i = 0; i < na; ++i)
+    for (int j = i + 1; j < na; ++j)
+      for (int l = j + 1; l < na; ++l) {
+        const int ka = anchors[i], kb = anchors[j], kc = anchors[l];
+        const auto& pa = points_by_colour[colour_index(ka)];
+        const auto& pb = points_by_colour[colour_index(kb)];
+        const auto& pc = points_by_colour[colour_index(kc)];
+        for (std::size_t qa = 0; qa < pa.size(); ++qa)
+          for (std::size_t qb = 0; qb < pb.size(); ++qb)
+            for (std::size_t qc = 0; qc < pc.size(); ++qc) {
+              if ((&pa == &pb && qa == qb) || (&pa == &pc && qa == qc) || (&pb == &pc && qb == qc)) continue;
+              Eigen::Matrix3d a, b;
+              a << layout_.col(ka), layout_.col(kb), layout_.col(kc);
+              b << pa[qa].x, pb[qb].x, pc[qc].x;
+              Eigen::Matrix4d t = Eigen::umeyama(a, b, true);
+              if (!t.allFinite()) continue;
+              std::vector<int> labelling;
+              Score score;
+              for (int iteration = 0; iteration < 4; ++iteration) {
+                label(t, &labelling);
+                if (keep_inliers(t, &labelling) < 4) break;
+                t = fit(labelling, &score.residual);
+              }
+              label(t, &labelling);
+              score.count = keep_inliers(t, &labelling);
+              if (score.count < needed_inliers) continue;
+              fit(labelling, &score.residual);
+              if (!(score.residual < kInf) || labelling == best_labelling) continue;
+              if (score.Better(best)) {
+                if (!best_labelling.empty()) second = best;
+                best = score;
+                best_labelling = labelling;
+              } else if (score.Better(second)) {
+                second = score;
+              }
+            }
+      }
+  if (best_labelling.empty()) return false;
+  // Ambiguous: another labelling with as many inliers fits about as well.
+  if (second.count == best.count && !(second.residual >= options_.start_margin * best.residual))
+    return false;
+  *point_of_marker = best_labelling;
+  const double second_residual = second.count == best.count ? second.residual : kInf;
+  stats_.start_frame = frame_;
+  stats_.start_residual_m = best.residual;
+  stats_.start_inliers = best.count;
+  stats_.start_second_residual_m = second_residual < kInf ? second_residual : 0.0;
+  return true;
+}
+
+void ColourMarkerTracker::LabelLateMarkers(const std::vector<std::vector<Point>>& points,
+                                           std::vector<int>* point_of_marker) const {
+  // Markers never labelled (hidden at the start) or lost for longer than the prediction
+  // lasts: predicted by the motion of their neighbours. A lost marker: the rigid transform
+  // that takes its (up to 6) nearest markers from the frame where it was last seen to this
+  // frame, applied to its last position. A never-seen one: the layout, fitted to this frame's
+  // labelled markers (a similarity). The nearest free point of its colour within max_gate_m is
+  // taken if no other free point of that colour is within twice its distance.
+  const int m = static_cast<int>(marker_colour_.size());
+  auto taken = [&](int c, int p) {
+    for (int j = 0; j < m; ++j)
+      if (ColourIndex(j) == c && (*point_of_marker)[j] == p) return true;
+    return false;
+  };
+  auto take_nearest = [&](int k, const Eigen::Vector3d& x) {
+    const int c = ColourIndex(k);
+    int found = -1;
+    double d1 = kInf, d2 = kInf;
+    for (std::size_t p = 0; p < points[c].size(); ++p) {
+      if (taken(c, static_cast<int>(p))) continue;
+      const double d = (points[c][p].x - x).norm();
+      if (d < d1) {
+        d2 = d1;
+        d1 = d;
+        found = static_cast<int>(p);
+      } else if (d < d2) {
+        d2 = d;
+      }
+    }
+    if (found >= 0 && d1 < options_.max_gate_m && !(d2 < 2.0 * d1)) (*point_of_marker)[k] = found;
+  };
+  auto current = [&](int j) { return points[ColourIndex(j)][(*point_of_marker)[j]].x; };
+  std::optional<Eigen::Matrix4d> layout_fit;
+  for (int k = 0; k < m; ++k) {
+    if ((*point_of_marker)[k] >= 0) continue;
+    const bool lost = seen_once_[k] && frames_lost_[k] >= options_.max_prediction_frames;
+    if (seen_once_[k] && !lost) continue;
+    if (lost) {
+      // Nearest markers (at the time k was last seen) labelled in both frames.
+      std::vector<std::pair<double, int>> near;
+      for (int j = 0; j < m; ++j)
+        if (j != k && snapshot_valid_[k][j] && (*point_of_marker)[j] >= 0)
+          near.emplace_back((snapshot_[k].col(j) - last_[k]).norm(), j);
+      if (near.size() < 3) continue;
+      std::sort(near.begin(), near.end());
+      near.resize(std::min<std::size_t>(near.size(), 6));
+      Eigen::Matrix3Xd a(3, near.size()), b(3, near.size());
+      for (std::size_t i = 0; i < near.size(); ++i) {
+        a.col(i) = snapshot_[k].col(near[i].second);
+        b.col(i) = current(near[i].second);
+      }
+      const Eigen::Matrix4d t = Eigen::umeyama(a, b, false);
+      take_nearest(k, t.topLeftCorner<3, 3>() * last_[k] + t.topRightCorner<3, 1>());
+      continue;
+    }
+    if (layout_.cols() == 0) {
+      // Unique colours: a never-seen marker takes its colour's only point.
+      const int c = ColourIndex(k);
+      if (points[c].size() == 1 && !taken(c, 0)) (*point_of_marker)[k] = 0;
+      continue;
+    }
+    if (!layout_.col(k).allFinite()) continue;
+    if (!layout_fit) {
+      std::vector<int> labelled;
+      for (int j = 0; j < m; ++j)
+        if ((*point_of_marker)[j] >= 0 && layout_.col(j).allFinite()) labelled.push_back(j);
+      if (labelled.size() < 4) return;
+      Eigen::Matrix3Xd a(3, labelled.size()), b(3, labelled.size());
+      for (std::size_t i = 0; i < labelled.size(); ++i) {
+        a.col(i) = layout_.col(labelled[i]);
+        b.col(i) = current(labelled[i]);
+      }
+      layout_fit = Eigen::umeyama(a, b, true);
+    }
+    take_nearest(k, layout_fit->topLeftCorner<3, 3>() * layout_.col(k) + layout_fit->topRightCorner<3, 1>());
+  }
+}
+
+int ColourMarkerTracker::ColourIndex(int marker) const {
+  return static_cast<int>(std::lower_bound(colours_.begin(), colours_.end(), marker_colour_[marker]) -
+                          colours_.begin());
+}
+
+FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservations>& per_camera,
+                                              double dt_s) {
+  if (!(dt_s > 0) || !std::isfinite(dt_s)) ThrowInputError("colour tracker", "", "dt must be > 0");
+  for (const FrameObservations& f : per_camera)
+    if (f.camera.value < 0 || f.camera.value >= rig_.num_cameras())
+      ThrowInputError("colour tracker", "",
+                      "camera index " + std::to_string(f.camera.value) + " outside the rig");
+  const int m = static_cast<int>(marker_colour_.size());
+  const int num_colours = static_cast<int>(colours_.size());
+  // Where the tracked markers are expected, and how far they may be from there.
+  std::vector<Prediction> predictions(m);
+  for (int k = 0; k < m; ++k) {
+    Prediction& p = predictions[k];
+    p.colour = marker_colour_[k];
+    if (!started_ || !seen_once_[k]) continue;  // gate 0: nothing expected
+    const double elapsed = since_last_s_[k] + dt_s;
+    p.x = last_[k];
+    if (seen_twice_[k] && frames_lost_[k] <= options_.max_prediction_frames && last_step_s_[k] > 0)
+      p.x += (last_[k] - before_last_[k]) / last_step_s_[k] * elapsed;
+    p.gate_m = std::clamp(options_.max_speed_m_s * elapsed, options_.min_gate_m, options_.max_gate_m);
+  }
+  std::vector<std::vector<Point>> points(num_colours);
+  long total_points = 0;
+  for (int c = 0; c < num_colours; ++c) {
+    points[c] = PointsOfColour(per_camera, colours_[c], predictions);
+    total_points += static_cast<long>(points[c].size());
+  }
+  // point_of_marker[k]: index into points[colour of k], or -1.
+  std::vector<int> point_of_marker(m, -1);
+  if (!started_) {
+    started_ = Start(points, &point_of_marker);
+  } else {
+    for (int c = 0; c < num_colours; ++c) {
+      std::vector<int> ks;
+      for (int k = 0; k < m; ++k)
+        if (marker_colour_[k] == colours_[c]) ks.push_back(k);
+      std::vector<std::vector<double>> cost(ks.size(), std::vector<double>(points[c].size(), kInf));
+      for (std::size_t i = 0; i < ks.size(); ++i) {
+        const int k = ks[i];
+        // Never labelled, or lost beyond the prediction: LabelLateMarkers looks for them.
+        if (!seen_once_[k] || frames_lost_[k] >= options_.max_prediction_frames) continue;
+        for (std::size_t p = 0; p < points[c].size(); ++p) {
+          const double d = (points[c][p].x - predictions[k].x).norm();
+          if (d < predictions[k].gate_m) cost[i][p] = d;
+        }
+      }
+      const std::vector<int> a = Assign(cost, static_cast<int>(points[c].size()));
+      for (std::size_t i = 0; i < ks.size(); ++i) point_of_marker[ks[i]] = a[i];
+    }
+    LabelLateMarkers(points, &point_of_marker);
+  }
+
+  FrameTriangulation out;
+  out.markers.positions_m = Eigen::Matrix3Xd::Constant(3, m, std::numeric_limits<double>::quiet_NaN());
+  out.markers.valid.assign(m, false);
+  out.markers.quality.assign(m, 0.0);
+  out.points.resize(m);
+  long assigned = 0;
+  std::vector<int> assigned_now;
+  for (int k = 0; k < m; ++k) {
+    const double elapsed = since_last_s_[k] + dt_s;
+    const int c = static_cast<int>(std::lower_bound(colours_.begin(), colours_.end(), marker_colour_[k]) -
+                                   colours_.begin());
+    if (point_of_marker[k] < 0) {
+      out.points[k].status = TriangulationStatus::kTooFewViews;
+      since_last_s_[k] = elapsed;
+      ++frames_lost_[k];
+      continue;
+    }
+    const Point& p = points[c][point_of_marker[k]];
+    out.points[k] = p.result;
+    out.markers.positions_m.col(k) = p.x;
+    out.markers.valid[k] = true;
+    out.markers.quality[k] = p.result.rms_reprojection_px;
+    ++assigned;
+    if (seen_once_[k]) {
+      before_last_[k] = last_[k];
+      last_step_s_[k] = elapsed;
+      seen_twice_[k] = true;
+    }
+    last_[k] = p.x;
+    seen_once_[k] = true;
+    assigned_now.push_back(k);
+    since_last_s_[k] = 0.0;
+    frames_lost_[k] = 0;
+  }
+  // Each marker seen now keeps where every marker seen now was (for LabelLateMarkers).
+  for (int k : assigned_now) {
+    snapshot_valid_[k].assign(m, false);
+    for (int j : assigned_now) {
+      snapshot_[k].col(j) = out.markers.positions_m.col(j);
+      snapshot_valid_[k][j] = true;
+    }
+  }
+  stats_.assigned += assigned;
+  stats_.unassigned += total_points - assigned;
+  ++frame_;
+  return out;
+}
+
+}  // namespace meshsteer::reconstruct

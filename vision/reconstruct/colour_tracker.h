@@ -1,0 +1,124 @@
+// Colour-marker tracking over several calibrated cameras (issue 6, vision/reconstruct).
+//
+// Colour markers carry no identity of their own: several markers may share a colour, and a
+// camera sees blobs, not names. Per time step and per colour:
+//  1. candidates: every pair of detections of that colour in two cameras whose DLT point
+//     reprojects within max_pair_error_px in both (epipolar consistency), in front of both;
+//     further cameras support a candidate with their detection of that colour nearest to its
+//     projection, if within max_pair_error_px;
+//  2. points: candidates taken greedily, most views first, then those near a tracked marker's
+//     predicted position (step 3, nearest first), then lowest reprojection error, each
+//     detection used once;
+//     each kept point is refined by TriangulatePoint (robust, Ceres);
+//  3. identity: the points of a colour are assigned to that colour's markers by the optimal
+//     assignment to their predicted positions (constant velocity from the last two frames),
+//     within a gate of max_speed_m_s * elapsed time (at least min_gate_m). A marker lost for
+//     longer than max_prediction_frames is left to step 5.
+//  4. start: the first frame with enough points (min_start_fraction of the markers, >= 4) is
+//     labelled by the reference layout (marker positions in some pose, any rigid frame and
+//     scale): hypotheses from three anchor markers spread over the layout give similarity
+//     transforms layout -> world, each refined by alternating nearest-point labelling (optimal
+//     within each colour), keeping the inliers (within 15 % of the layout's RMS radius: limbs
+//     may be in another pose than the layout's) and refitting on them; the labelling with the
+//     most inliers (at least half the markers), then the lowest residual, is taken unless a
+//     different labelling with as many inliers fits within start_margin of it (then the start
+//     waits for a clearer frame). Markers whose colour is unique need
+//     no layout; shared colours without a layout are refused (InputError by the constructor).
+//  5. recovery: a marker lost for max_prediction_frames or more is predicted by the rigid motion
+//     of its nearest markers since it was last seen; one hidden at the start (or an outlier of
+//     the layout fit) where the layout, fitted to the frame's labelled markers, puts it. It
+//     takes the nearest free point of its colour within max_gate_m, if no other is within twice
+//     that distance.
+// A marker seen by fewer than two cameras, or whose point is outside its gate, is missing in
+// that frame: never guessed.
+#ifndef MESHSTEER_VISION_RECONSTRUCT_COLOUR_TRACKER_H_
+#define MESHSTEER_VISION_RECONSTRUCT_COLOUR_TRACKER_H_
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/camera_rig.h"
+#include "core/observations.h"
+#include "vision/reconstruct/triangulate.h"
+
+namespace meshsteer::reconstruct {
+
+struct ColourTrackerOptions {
+  double max_pair_error_px = 3.0;    // epipolar / support gate (reprojection, pixels)
+  double max_speed_m_s = 6.0;        // fastest marker motion the gate allows
+  double min_gate_m = 0.03;          // smallest gate radius
+  double max_gate_m = 0.6;           // largest gate radius (markers lost for a long time)
+  int max_prediction_frames = 3;     // constant-velocity prediction only this long after a loss
+  double min_start_fraction = 0.75;  // markers with a point needed to label the first frame
+  double start_margin = 1.5;         // second-best labelling residual / best, at least
+  TriangulationOptions triangulation;
+  std::string Check() const;         // empty if valid, else what is wrong
+};
+
+struct ColourTrackerStats {
+  long candidates = 0;           // epipolar-consistent pairs
+  long points = 0;               // points kept after the greedy selection
+  long assigned = 0;             // points given to a marker
+  long unassigned = 0;           // points outside every gate (ghosts, or not yet started)
+  long start_frame = -1;         // frame labelled by the reference layout (-1: not yet)
+  double start_residual_m = 0;   // RMS of the similarity fit at the start (over its inliers)
+  int start_inliers = 0;         // markers labelled at the start
+  double start_second_residual_m = 0;  // the second-best labelling's (0: unique colours)
+};
+
+class ColourMarkerTracker {
+ public:
+  // marker_colour[k]: the colour id of marker k (the detector's colour id). reference_layout:
+  // 3 x M marker positions in one pose (columns with NaN are unknown), or empty. InputError for
+  // shared colours without a layout, wrong sizes or invalid options.
+  ColourMarkerTracker(const CameraRig& rig, std::vector<int> marker_colour,
+                      Eigen::Matrix3Xd reference_layout, const ColourTrackerOptions& options = {});
+
+  // One time step: the colour detections of every camera that delivered a frame
+  // (Observation2D::marker = colour id). dt_s: time since the previous call (> 0).
+  FrameTriangulation Track(const std::vector<FrameObservations>& per_camera, double dt_s);
+
+  const ColourTrackerStats& stats() const { return stats_; }
+  bool started() const { return started_; }
+
+ private:
+  struct Point {
+    Eigen::Vector3d x;
+    TriangulationResult result;
+  };
+  struct Prediction {
+    int colour = -1;
+    Eigen::Vector3d x = Eigen::Vector3d::Zero();
+    double gate_m = 0.0;  // 0: no prediction
+  };
+  std::vector<Point> PointsOfColour(const std::vector<FrameObservations>& per_camera, int colour,
+                                    const std::vector<Prediction>& predictions);
+  bool Start(const std::vector<std::vector<Point>>& points_by_colour,
+             std::vector<int>* point_of_marker);
+  void LabelLateMarkers(const std::vector<std::vector<Point>>& points,
+                        std::vector<int>* point_of_marker) const;
+  int ColourIndex(int marker) const;
+
+  CameraRig rig_;
+  std::vector<int> marker_colour_;
+  std::vector<int> colours_;  // distinct colour ids
+  Eigen::Matrix3Xd layout_;
+  ColourTrackerOptions options_;
+  ColourTrackerStats stats_;
+  bool started_ = false;
+  long frame_ = 0;
+  // Per marker: last two positions and how long ago they were seen (in seconds).
+  std::vector<Eigen::Vector3d> last_, before_last_;
+  std::vector<double> since_last_s_, last_step_s_;
+  std::vector<int> frames_lost_;
+  std::vector<bool> seen_once_, seen_twice_;
+  // Per marker: every marker's position in the frame where it was last seen (M x 3 x M).
+  std::vector<Eigen::Matrix3Xd> snapshot_;
+  std::vector<std::vector<bool>> snapshot_valid_;
+};
+
+}  // namespace meshsteer::reconstruct
+
+#endif  // MESHSTEER_VISION_RECONSTRUCT_COLOUR_TRACKER_H_

@@ -1,0 +1,236 @@
+// Colour-marker tracking on synthetic ground truth: 16 markers in 8 colours (two per colour, as
+// in the synthetic world) on a turning, swaying body, swinging like limbs, 2-3 m from three webcams, pixel
+// noise 0.3 px, views dropped at random (occlusion), ghost blobs of the same colours; the
+// reference layout is the markers' rest pose in another frame and scale, with 3 cm of noise.
+#include "vision/reconstruct/colour_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include "core/error.h"
+#include "vision/reconstruct/test_rigs.h"
+#include "vision/reconstruct/tracking_spec.h"
+#include "tests/testing/testing.h"
+
+namespace meshsteer::reconstruct {
+namespace {
+
+// A body turning and swaying as a whole (yaw 0.6 rad/s, 0.15 m sway) whose markers swing
+// like limbs (up to 0.12 m at 2 Hz): marker speeds up to about 2 m/s.
+struct Motion {
+  Eigen::Matrix3Xd rest;       // 3 x M, around (0, 1, 0)
+  Eigen::Matrix3Xd amplitude;  // per-marker sinusoid amplitude (m)
+  Eigen::VectorXd phase;
+  double frequency_hz = 2.0;
+  Eigen::Matrix3Xd At(double t) const {
+    const Eigen::Vector3d centre(0, 1, 0);
+    const Eigen::Matrix3d r = Eigen::AngleAxisd(0.6 * t, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const Eigen::Vector3d sway(0.15 * std::sin(1.3 * t), 0.0, 0.15 * std::cos(0.9 * t) - 0.15);
+    Eigen::Matrix3Xd x = rest;
+    for (Eigen::Index k = 0; k < x.cols(); ++k) {
+      const Eigen::Vector3d local =
+          rest.col(k) - centre + amplitude.col(k) * std::sin(2 * M_PI * frequency_hz * t + phase(k));
+      x.col(k) = centre + sway + r * local;
+    }
+    return x;
+  }
+};
+
+Motion MakeMotion(int markers, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-0.4, 0.4), a(0.0, 0.12), ph(0.0, 2 * M_PI);
+  Motion m;
+  m.rest.resize(3, markers);
+  m.amplitude.resize(3, markers);
+  m.phase.resize(markers);
+  for (int k = 0; k < markers; ++k) {
+    m.rest.col(k) = Eigen::Vector3d(u(rng), 1.0 + u(rng), u(rng));
+    m.amplitude.col(k) = Eigen::Vector3d(a(rng), 0.4 * a(rng), a(rng));
+    m.phase(k) = ph(rng);
+  }
+  return m;
+}
+
+struct TrackRun {
+  double rms_m = 0;
+  int tracked = 0, swaps = 0;
+  int eligible = 0, eligible_tracked = 0;  // seen by 2+ cameras, once the tracker has started
+  int frames_before_start = 0;
+};
+
+// Tracks `frames` frames at 30 Hz; a marker is an identity swap when its tracked point is
+// nearer another marker's truth than its own.
+TrackRun TrackMotion(const CameraRig& rig, const Motion& motion, const std::vector<int>& colours,
+                const Eigen::Matrix3Xd& layout, int frames, double drop, int ghosts,
+                std::uint32_t seed, ColourMarkerTracker** keep = nullptr) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::uniform_real_distribution<double> ux(0.0, 1279.0), uy(0.0, 719.0);
+  auto* tracker = new ColourMarkerTracker(rig, colours, layout);
+  TrackRun run;
+  double sse = 0;
+  const int m = static_cast<int>(colours.size());
+  for (int f = 0; f < frames; ++f) {
+    const Eigen::Matrix3Xd truth = motion.At(f / 30.0);
+    std::vector<FrameObservations> per_camera;
+    std::vector<int> views(m, 0);
+    for (int c = 0; c < rig.num_cameras(); ++c) {
+      FrameObservations obs;
+      obs.camera = CameraId(c);
+      obs.frame_index = f;
+      for (int k = 0; k < m; ++k) {
+        if (u01(rng) < drop) continue;
+        const auto p = rig.Project(CameraId(c), truth.col(k));
+        if (!p) continue;
+        obs.observations.push_back({MarkerId(colours[k]), *p + Eigen::Vector2d(noise(rng), noise(rng)), 1.0});
+        ++views[k];
+      }
+      for (int g = 0; g < ghosts; ++g)  // a blob of a marker colour somewhere in the image
+        obs.observations.push_back({MarkerId(colours[g % m]), Eigen::Vector2d(ux(rng), uy(rng)), 1.0});
+      per_camera.push_back(obs);
+    }
+    const FrameTriangulation out = tracker->Track(per_camera, 1.0 / 30.0);
+    run.frames_before_start += !tracker->started();
+    for (int k = 0; k < m; ++k) {
+      run.eligible += views[k] >= 2 && tracker->started();
+      if (!out.markers.valid[k]) continue;
+      const Eigen::Vector3d x = out.markers.positions_m.col(k);
+      const double e = (x - truth.col(k)).norm();
+      for (int j = 0; j < m; ++j)
+        if (j != k && (x - truth.col(j)).norm() < e) {
+          ++run.swaps;
+          break;
+        }
+      sse += e * e;
+      ++run.tracked;
+      run.eligible_tracked += views[k] >= 2 && tracker->started();
+    }
+  }
+  run.rms_m = run.tracked ? std::sqrt(sse / run.tracked) : 0.0;
+  if (keep) *keep = tracker;
+  else delete tracker;
+  return run;
+}
+
+std::vector<int> TwoPerColour(int markers) {
+  std::vector<int> c(markers);
+  for (int k = 0; k < markers; ++k) c[k] = k % 8;
+  return c;
+}
+
+// The layout in another frame: rotated, shifted and in centimetres, with 3 cm of noise.
+Eigen::Matrix3Xd LayoutOf(const Eigen::Matrix3Xd& rest, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0.0, 0.03);
+  Eigen::Matrix3Xd noisy = rest;
+  for (Eigen::Index k = 0; k < rest.cols(); ++k) noisy.col(k) += Eigen::Vector3d(n(rng), n(rng), n(rng));
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
+  return ((100.0 * r) * noisy).colwise() + Eigen::Vector3d(5, -20, 300);
+}
+
+TEST(ColourTrackerTest, ThreeCamerasTrackEverySharedColourWithoutSwaps) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  const Motion motion = MakeMotion(16, 7);
+  ColourMarkerTracker* tracker = nullptr;
+  const TrackRun r = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 90, 0.1, 2, 11,
+                            &tracker);
+  std::printf("3 cameras, 10%% views dropped, 2 ghosts per image: RMS %.3f mm over %d; recall %d of %d; "
+              "swaps %d; labelled at frame %ld (%d markers, layout residual %.1f mm)\n",
+              1000 * r.rms_m, r.tracked, r.eligible_tracked, r.eligible, r.swaps,
+              tracker->stats().start_frame, tracker->stats().start_inliers,
+              1000 * tracker->stats().start_residual_m);
+  EXPECT_EQ(r.swaps, 0);
+  EXPECT_LE(tracker->stats().start_frame, 5);
+  EXPECT_LT(r.rms_m, 0.0015);
+  EXPECT_GE(r.eligible_tracked, 0.98 * r.eligible);
+  delete tracker;
+}
+
+// Two cameras at the same height: same-coloured markers near each other's epipolar lines make
+// ghost points as consistent as the true ones; the prediction picks the true ones. Measured
+// (10 % of views dropped): RMS 3.8 mm over 1554 values, 1 value swapped (a ghost taken while
+// the marker's own pair was missing). Markers lost for several frames get wide gates, where
+// ghosts can take over: three cameras are the safe set-up.
+TEST(ColourTrackerTest, TwoCamerasRejectMostGhosts) {
+  const CameraRig rig = RingRig({0, 70});
+  const Motion motion = MakeMotion(16, 8);
+  const TrackRun r = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 4), 120, 0.1, 3, 12);
+  std::printf("2 cameras, 10%% views dropped, 3 ghosts per image: RMS %.3f mm over %d; recall %d of %d; "
+              "swaps %d\n",
+              1000 * r.rms_m, r.tracked, r.eligible_tracked, r.eligible, r.swaps);
+  EXPECT_LE(r.swaps, 0.005 * r.tracked);
+  EXPECT_LT(r.rms_m, 0.015);
+  EXPECT_GE(r.eligible_tracked, 0.95 * r.eligible);
+}
+
+TEST(ColourTrackerTest, UniqueColoursNeedNoLayout) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  const Motion motion = MakeMotion(6, 9);
+  std::vector<int> colours = {0, 1, 2, 3, 4, 5};
+  const TrackRun r = TrackMotion(rig, motion, colours, Eigen::Matrix3Xd(), 30, 0.0, 0, 13);
+  EXPECT_EQ(r.swaps, 0);
+  EXPECT_EQ(r.eligible_tracked, r.eligible);
+  EXPECT_LT(r.rms_m, 0.0015);
+}
+
+TEST(ColourTrackerTest, MarkerSeenByOneCameraStaysMissing) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  const Motion motion = MakeMotion(6, 10);
+  ColourMarkerTracker tracker(rig, {0, 1, 2, 3, 4, 5}, Eigen::Matrix3Xd());
+  const Eigen::Matrix3Xd truth = motion.At(0);
+  std::vector<FrameObservations> per_camera;
+  for (int c = 0; c < 3; ++c) {
+    FrameObservations obs;
+    obs.camera = CameraId(c);
+    for (int k = 0; k < 6; ++k) {
+      if (k == 5 && c > 0) continue;  // marker 5: camera 0 only
+      obs.observations.push_back({MarkerId(k), *rig.Project(CameraId(c), truth.col(k)), 1.0});
+    }
+    per_camera.push_back(obs);
+  }
+  const FrameTriangulation out = tracker.Track(per_camera, 1.0 / 30);
+  for (int k = 0; k < 5; ++k) EXPECT_TRUE(out.markers.valid[k]) << k;
+  EXPECT_FALSE(out.markers.valid[5]);
+}
+
+TEST(ColourTrackerTest, SharedColoursWithoutLayoutAndBadInputAreClearErrors) {
+  const CameraRig rig = RingRig({0, 120});
+  EXPECT_NE(testing::InputErrorMessage([&] { ColourMarkerTracker(rig, {0, 0, 1}, Eigen::Matrix3Xd()); }).find("share colour 0"), std::string::npos);
+  EXPECT_NE(testing::InputErrorMessage([&] { ColourMarkerTracker(rig, {0, 1}, Eigen::Matrix3Xd::Zero(3, 3)); }).find("reference layout has 3 markers"), std::string::npos);
+  ColourMarkerTracker t(rig, {0, 1}, Eigen::Matrix3Xd());
+  FrameObservations bad;
+  bad.camera = CameraId(5);
+  EXPECT_NE(testing::InputErrorMessage([&] { t.Track({bad}, 1.0 / 30); }).find("outside the rig"), std::string::npos);
+}
+
+TEST(TrackingSpecTest, ReadsSphereSpecsWithKnownAndCustomColours) {
+  testing::TempDir dir;
+  const auto path = dir.path() / "markers.yaml";
+  std::ofstream(path) << "tracking:\n  kind: sphere\n  list:\n"
+                         "    - {name: a, vertex: 3, colour: red}\n"
+                         "    - {name: b, colour: teal, colour_rgb: [0.1, 0.6, 0.5]}\n"
+                         "    - {name: c, colour: red}\n";
+  const TrackingSpec spec = ReadTrackingSpec(path.string());
+  ASSERT_EQ(spec.markers.size(), 3u);
+  EXPECT_TRUE(spec.spheres());
+  EXPECT_EQ(spec.num_colours(), 2);
+  EXPECT_EQ(spec.markers[0].colour_id, spec.markers[2].colour_id);
+  EXPECT_NEAR(spec.ColourHue(0), 0.0, 1e-9);
+  EXPECT_NEAR(spec.ColourHue(1), 168.0, 0.5);
+  EXPECT_NEAR(spec.ColourTolerance(0), 12.0, 1e-9);  // 168 deg apart: capped at 12
+
+  std::ofstream(path) << "tracking:\n  kind: sphere\n  list:\n    - {name: a, colour: mauve}\n";
+  EXPECT_NE(testing::InputErrorMessage([&] { ReadTrackingSpec(path.string()); }).find("unknown colour 'mauve'"), std::string::npos);
+  std::ofstream(path) << "tracking:\n  kind: sphere\n  list:\n    - {name: a, tag_id: 3}\n";
+  EXPECT_NE(testing::InputErrorMessage([&] { ReadTrackingSpec(path.string()); }).find("colour: COLOUR"), std::string::npos);
+  std::ofstream(path) << "tracking:\n  kind: laser\n  list:\n    - {name: a, tag_id: 3}\n";
+  EXPECT_NE(testing::InputErrorMessage([&] { ReadTrackingSpec(path.string()); }).find("apriltag or sphere"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace meshsteer::reconstruct
