@@ -16,6 +16,7 @@ meshsteer_add_library(meshsteer_commands
     markers_from_mesh.cc
     mesh_pictures.cc
     progress_bar.cc
+    run.cc
     synth.cc
     track.cc
     train.cc
@@ -65,6 +66,15 @@ if(TARGET apps_track_commands_test)
   target_compile_definitions(apps_track_commands_test PRIVATE
                              MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")
   add_dependencies(apps_track_commands_test meshsteer)
+endif()
+
+# Run command (issue 7), end to end from rendered videos to mesh against the ground truth:
+# synth renders a board and a colour-marker trot for 3 cameras, train, run (about a minute).
+meshsteer_add_test(apps_run_commands_test SRCS run_commands_test.cc LABELS slow)
+if(TARGET apps_run_commands_test)
+  target_compile_definitions(apps_run_commands_test PRIVATE
+                             MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")
+  add_dependencies(apps_run_commands_test meshsteer)
 endif()
 
 # Capture commands (issue 6): cameras and record against the emulated V4L2 device, including an

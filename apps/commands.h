@@ -154,6 +154,29 @@ struct TrackCommandOptions {
 int RunTrack(const TrackCommandOptions& options, std::ostream& out);
 // --- end track ---
 
+// --- run (issue 7): apps/run.cc ---
+struct RunCommandOptions {
+  std::string board;                       // calibration board (with calib_cameras)
+  std::vector<std::string> calib_cameras;  // board videos, one per camera, in the take's order
+  std::string rig;                         // or an already calibrated rig
+  std::string world_from;                  // express the new calibration in this rig's world
+  bool share_intrinsics = false;           // identical cameras (calibration)
+  std::vector<std::string> cameras;        // the take: one video per camera
+  std::string markers;                     // tracking spec (markers.yaml)
+  std::string model;                       // trained model (meshsteer train)
+  std::string output_dir;
+  std::string marker_axes;                 // tracked markers -> mesh axes (ParseMarkerAxes)
+  double marker_scale = 1.0;
+  int use_marker_positions = -1;           // -1 as trained
+  std::string truth;                       // synthetic scene folder: score every stage
+  int max_frames = 0;                      // 0 = all
+  int sheet_frames = 8;
+  int threads = 2;
+  bool force = false;
+};
+int RunRun(const RunCommandOptions& options, std::ostream& out);
+// --- end run ---
+
 // --- capture (issue 6): apps/cameras.cc, apps/record.cc ---
 // V4L2 devices go through capture::CurrentV4l2Syscalls(), so tests install the emulated device.
 struct CamerasOptions {
@@ -200,6 +223,8 @@ int RunSynth(const SynthOptions& options, std::ostream& out);
 struct DemoOptions {
   std::string output_dir = "demo_out";
   bool formats_only = false;  // only the file-format round trip (seconds)
+  bool skip_videos = false;   // part 2 (videos -> mesh) off
+  int video_frames = 90;      // frames of the rendered trot
 };
 int RunDemo(const DemoOptions& options, std::ostream& out);
 

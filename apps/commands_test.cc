@@ -41,7 +41,11 @@ TEST(Meshsteer, DemoWritesEveryFormatAndInfoReadsThem) {
   for (const char* f : {"tube.glb", "tube.pc2", "tube_obj/000001.obj", "tube_ply/000048.ply",
                         "markers.c3d", "markers.trc", "markers.csv", "horse.msm", "horse_trot.glb",
                         "horse_trot_obj/000090.obj", "contact_sheet.png", "summary.txt",
-                        "train_report/segmentation.png", "train_report/frame_fit.png"}) {
+                        "train_report/segmentation.png", "train_report/frame_fit.png",
+                        // part 2: rendered videos through meshsteer run
+                        "run/rig.yaml", "run/calibration/report.md", "run/markers.c3d",
+                        "run/animation.glb", "run/animation_obj/000090.obj",
+                        "run/contact_sheet.png", "run/preview.mp4", "run/report.md"}) {
     EXPECT_TRUE(fs::exists(fs::path(out) / f)) << f;
   }
   // The steered trot against its true mesh (measured 0.447 RMS%; global ridge 1.503, nearest
@@ -49,6 +53,10 @@ TEST(Meshsteer, DemoWritesEveryFormatAndInfoReadsThem) {
   EXPECT_LT(RmsPercent(out + "/scenes/trot/mesh", out + "/horse_trot.glb"), 0.6);
   const std::string summary = Slurp(fs::path(out) / "summary.txt");
   EXPECT_NE(summary.find("global ridge"), std::string::npos) << summary;
+  // Part 2's stage errors (measured: cameras within 19.1 mm, mesh 3.76 % against 2.13 % from
+  // the exact markers; docs/end-to-end.md).
+  EXPECT_NE(summary.find("end to end: mesh RMS"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("calibration (gauge fixed by the cameras)"), std::string::npos) << summary;
   const RunResult info = RunMeshsteer(dir, "info '" + out + "/markers.c3d' '" + out + "/tube.glb' '" + out +
                                       "/tube_obj' '" + out + "/tube.pc2' --base-mesh '" + out +
                                       "/tube_base.obj'");

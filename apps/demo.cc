@@ -5,10 +5,13 @@
 //     of a trot (whose true mesh is known) steer the model. Writes the trot animation (.glb and
 //     OBJ frames), a contact sheet (true trot above, synthesised below), the training report
 //     pictures and summary.txt with the errors against the truth beside the baselines.
-//  2. The built-in tube sample through every file format and back (round-trip errors).
-// Cameras, calibration and tracking join when the front end lands (issues 6 and 7).
+//  2. From videos to mesh (meshsteer run): board videos and a trot with 16 coloured spheres,
+//     rendered for three virtual webcams, are calibrated, tracked and animated with the model
+//     of part 1, each stage scored against the synthetic world's ground truth.
+//  3. The built-in tube sample through every file format and back (round-trip errors).
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 
 #include "apps/commands.h"
@@ -108,6 +111,75 @@ void RunTransferDemo(const std::filesystem::path& dir, std::ostream& out) {
   summary.Commit();
 }
 
+// Writes a preset scene with another number of frames, without the 2D truth.
+void WritePresetScene(scene::SceneOptions o, const std::string& dir, int frames) {
+  o.frames = frames;
+  o.output.overwrite = true;
+  o.output.truth2d = false;
+  scene::WriteScene(o, dir);
+}
+
+void RunVideoDemo(const std::filesystem::path& dir, int frames, std::ostream& out) {
+  namespace fs = std::filesystem;
+  const fs::path scenes = dir / "scenes";
+  out << "\nmeshsteer demo, part 2: from videos to mesh (meshsteer run): calibrate, track, animate\n";
+  out << "\n== synthetic world (meshsteer synth): an AprilGrid board waved before three webcams "
+         "(calib-aprilgrid-3cam with a 5x5 grid of 16 cm tags, 360 frames), and the horse "
+         "trotting with 16 coloured spheres (horse-trot-3cam-colour, " << frames
+      << " frames) before the same cameras\n" << std::flush;
+  const auto start = std::chrono::steady_clock::now();
+  // The preset's 6x6 grid of 8.8 cm tags is too small at 5.5 m for two cameras at 120 degrees
+  // to see it at once: a larger grid links the cameras, and moving it 2 m from the centre
+  // covers more of the images (measured: cameras within 19 mm and 0.3 deg).
+  scene::SceneOptions calib = scene::PresetOptions("calib-aprilgrid-3cam");
+  calib.board.cols = 5;
+  calib.board.rows = 5;
+  calib.board.square_m = 0.16;
+  calib.board.range_m = Eigen::Vector3d(2.0, 0.5, 2.0);
+  WritePresetScene(calib, (scenes / "calib").string(), 360);
+  WritePresetScene(scene::PresetOptions("horse-trot-3cam-colour"), (scenes / "trot-colour").string(), frames);
+  out << "   wrote " << (scenes / "calib").string() << "/ and " << (scenes / "trot-colour").string()
+      << "/ (" << std::fixed << std::setprecision(1)
+      << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()
+      << " s)\n" << std::defaultfloat;
+  RunCommandOptions run;
+  run.board = (scenes / "calib" / "board.yaml").string();
+  for (int c = 0; c < 3; ++c) {
+    const std::string cam = "cam" + std::to_string(c) + ".avi";
+    run.calib_cameras.push_back((scenes / "calib" / cam).string());
+    run.cameras.push_back((scenes / "trot-colour" / cam).string());
+  }
+  // The calibration fixes its own world (camera 0); expressing it in the synthetic world's frame
+  // (rotation and position from the cameras, the scale stays the board's) lets the tracked
+  // markers be compared with the truth and keeps the model's up axis.
+  run.world_from = (scenes / "calib" / "rig.yaml").string();
+  run.markers = (scenes / "trot-colour" / "markers.yaml").string();
+  run.model = (dir / "horse.msm").string();
+  run.output_dir = (dir / "run").string();
+  run.truth = (scenes / "trot-colour").string();
+  run.use_marker_positions = 1;
+  run.force = true;
+  out << "\n== meshsteer run (the calibration's world expressed in the synthetic world's frame, "
+         "--world-from; every stage scored with --truth)\n" << std::flush;
+  std::ostringstream s;
+  RunRun(run, s);
+  std::istringstream lines(s.str());
+  for (std::string line; std::getline(lines, line);) out << "   " << line << "\n";
+  out << std::flush;
+  // summary.txt gets the stage errors of part 2 below those of part 1.
+  std::ifstream report_in(fs::path(run.output_dir) / "report.md");
+  const std::string report((std::istreambuf_iterator<char>(report_in)), {});
+  std::ifstream summary_in(dir / "summary.txt");
+  const std::string summary((std::istreambuf_iterator<char>(summary_in)), {});
+  const std::size_t truth = report.find("## Against the ground truth");
+  AtomicOutputFile file(dir / "summary.txt");
+  file.stream() << summary << "\npart 2: from rendered videos (calibrate, track, animate: "
+                << run.output_dir << "/report.md)\n"
+                << (truth == std::string::npos ? std::string("(no ground-truth section)\n")
+                                               : report.substr(truth));
+  file.Commit();
+}
+
 }  // namespace
 
 int RunDemo(const DemoOptions& options, std::ostream& out) {
@@ -119,7 +191,8 @@ int RunDemo(const DemoOptions& options, std::ostream& out) {
   if (ec) ThrowInputError(dir.string(), "", "cannot create output folder: " + ec.message());
 
   if (!options.formats_only) RunTransferDemo(dir, out);
-  out << "\nmeshsteer demo, part 2: built-in sample (bending tube) -> every file format -> back\n";
+  if (!options.formats_only && !options.skip_videos) RunVideoDemo(dir, options.video_frames, out);
+  out << "\nmeshsteer demo, part 3: built-in sample (bending tube) -> every file format -> back\n";
   const SampleTubeOptions tube_options;
   const MeshSequence tube = MakeSampleTube(tube_options);
   const MarkerTrajectories markers = SampleTubeMarkers(tube, tube_options);
@@ -169,6 +242,7 @@ int RunDemo(const DemoOptions& options, std::ostream& out) {
   out << "\n  done in " << std::fixed << std::setprecision(2) << seconds << " s; outputs in "
       << dir.string() << "/\n"
       << "  pictures: " << (dir / "contact_sheet.png").string() << ", "
+      << (dir / "run" / "contact_sheet.png").string() << ", "
       << (dir / "train_report").string() << "/*.png; summary: " << (dir / "summary.txt").string() << "\n"
       << "  try: meshsteer info " << (dir / "horse_trot.glb").string() << " "
       << (dir / "markers.c3d").string() << "\n";

@@ -292,6 +292,11 @@ int main(int argc, char** argv) {
   demo_cmd->add_option("-o,--output", demo.output_dir, "output folder")->capture_default_str();
   demo_cmd->add_flag("--formats-only", demo.formats_only,
                      "only the file-format round trip of the built-in tube (a few seconds)");
+  demo_cmd->add_flag("--skip-videos", demo.skip_videos,
+                     "leave out part 2 (rendered videos -> calibrate, track, animate)");
+  demo_cmd->add_option("--video-frames", demo.video_frames, "frames of the rendered trot (part 2)")
+      ->capture_default_str()
+      ->check(CLI::Range(10, 300));
   demo_cmd->callback([&] { status = meshsteer::RunDemo(demo, std::cout); });
 
   // --- calibration (issue 5) ---
@@ -343,6 +348,46 @@ int main(int argc, char** argv) {
   board_cmd->callback([&] { status = meshsteer::RunBoard(board, std::cout); });
   // --- end calibration ---
 
+  // --- run (issue 7) ---
+  meshsteer::RunCommandOptions run;
+  CLI::App* run_cmd = app.add_subcommand(
+      "run", "a take from stored videos to a mesh animation: calibrate (unless --rig), track, "
+             "animate; report.md with every stage");
+  run_cmd->add_option("--board", run.board, "calibration board (file or inline spec)");
+  run_cmd->add_option("--calib-camera", run.calib_cameras,
+                      "board video (or image folder) per camera, in the take's order");
+  run_cmd->add_option("--rig", run.rig, "an already calibrated rig instead of --board");
+  run_cmd->add_option("--world-from", run.world_from,
+                      "express the new calibration in this rig's world frame (rotation and "
+                      "position from the cameras; the scale stays the board's)");
+  run_cmd->add_flag("--share-intrinsics", run.share_intrinsics, "identical cameras: one set of intrinsics");
+  run_cmd->add_option("--camera", run.cameras, "the take: one video per camera, in the rig's order")
+      ->required();
+  run_cmd->add_option("--markers", run.markers, "tracking spec (markers.yaml)")->required();
+  run_cmd->add_option("--model", run.model, "trained model (meshsteer train)")->required();
+  run_cmd->add_option("-o,--output", run.output_dir, "output folder")->required();
+  run_cmd->add_option("--marker-axes", run.marker_axes,
+                      "tracked marker axes -> mesh axes, e.g. x,z,-y (default: the same)");
+  run_cmd->add_option("--marker-scale", run.marker_scale, "tracked marker units -> mesh units")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  run_cmd->add_option("--use-marker-positions", run.use_marker_positions,
+                      "pull the mesh onto the markers: 1 yes, 0 no, -1 as trained")
+      ->capture_default_str()
+      ->check(CLI::Range(-1, 1));
+  run_cmd->add_option("--truth", run.truth,
+                      "a scene folder of meshsteer synth: score every stage against its ground truth");
+  run_cmd->add_option("--max-frames", run.max_frames, "stop after this many frames (0 = all)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  run_cmd->add_option("--sheet-frames", run.sheet_frames, "frames in the contact sheet")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 32));
+  run_cmd->add_option("--threads", run.threads, "threads")->capture_default_str()->check(CLI::Range(1, 64));
+  run_cmd->add_flag("--force", run.force, "replace the files of an existing output folder");
+  run_cmd->callback([&] { status = meshsteer::RunRun(run, std::cout); });
+  // --- end run ---
+
   // --- capture (issue 6) ---
   meshsteer::CamerasOptions cameras;
   bool cameras_no_controls = false;
@@ -382,7 +427,6 @@ int main(int argc, char** argv) {
 
   // Names reserved for the commands that later stages bring.
   const std::map<std::string, std::string> planned = {
-      {"run", "videos to mesh animation in one command"},
       {"live", "steer a mesh live from cameras"},
   };
   for (const auto& [name, what] : planned) {
