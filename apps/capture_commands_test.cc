@@ -110,15 +110,6 @@ std::vector<capture::EmulatedFormat> SmallFormats(std::uint32_t rate = 30) {
           {V4L2_PIX_FMT_YUYV, "YUYV 4:2:2", {{160, 96}, {320, 240}}, {rate}}};
 }
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError)";
-}
-
 TEST(CamerasCommand, ListsDevicesFormatsAndControls) {
   EmulatedV4l2 emulator;
   emulator.AddDevice(EmulatedDeviceOptions{});
@@ -196,7 +187,7 @@ TEST(RecordCommand, TwoCamerasGiveReadableVideosAndTimestampsWithDropsCounted) {
   EXPECT_THAT(info, HasSubstr("cam0.frames: 20"));
   EXPECT_THAT(info, HasSubstr("cam1.timestamp_type: monotonic"));
   // The take exists now: refused without --force, replaced with it.
-  EXPECT_THAT(ErrorOf([&] { RunRecord(Record(take, {"/dev/video0"}, 3), out); }),
+  EXPECT_THAT(testing::InputErrorMessage([&] { RunRecord(Record(take, {"/dev/video0"}, 3), out); }),
               HasSubstr("use --force"));
   RecordOptions again = Record(take, {"/dev/video0"}, 3);
   again.force = true;
@@ -322,21 +313,21 @@ TEST(RecordCommand, ClearErrorsForBadRequests) {
   emulator.AddDevice(a);
   ScopedV4l2Syscalls installed(&emulator);
   std::ostringstream out;
-  EXPECT_EQ(ErrorOf([&] { RunRecord(Record(dir / "t", {"/dev/video7"}, 5), out); }),
+  EXPECT_EQ(testing::InputErrorMessage([&] { RunRecord(Record(dir / "t", {"/dev/video7"}, 5), out); }),
             "/dev/video7: no such camera device (is it plugged in?)");
   RecordOptions o = Record(dir / "t", {"/dev/video0"}, 5);
   o.format = "yuyv";
   EXPECT_THAT(
-      ErrorOf([&] { RunRecord(o, out); }),
+      testing::InputErrorMessage([&] { RunRecord(o, out); }),
       HasSubstr("/dev/video0: the device does not offer pixel format YUYV (it offers: MJPG)"));
   o.format = "h264";
-  EXPECT_THAT(ErrorOf([&] { RunRecord(o, out); }),
+  EXPECT_THAT(testing::InputErrorMessage([&] { RunRecord(o, out); }),
               HasSubstr("--format: 'h264' (expected mjpg or yuyv)"));
   o = Record(dir / "t", {"/dev/video0", "/dev/video0"}, 5);
-  EXPECT_THAT(ErrorOf([&] { RunRecord(o, out); }), HasSubstr("given twice"));
+  EXPECT_THAT(testing::InputErrorMessage([&] { RunRecord(o, out); }), HasSubstr("given twice"));
   o = Record(dir / "t", {"/dev/video0"}, 5);
   o.size = "1280by720";
-  EXPECT_THAT(ErrorOf([&] { RunRecord(o, out); }), HasSubstr("not WIDTHxHEIGHT"));
+  EXPECT_THAT(testing::InputErrorMessage([&] { RunRecord(o, out); }), HasSubstr("not WIDTHxHEIGHT"));
   EXPECT_FALSE(fs::exists(dir / "t"));  // nothing written for a refused request
 }
 

@@ -535,12 +535,16 @@ void V4l2Device::StartStreaming() {
     ThrowInputError(
         path_, "", "the driver gave " + std::to_string(req.count) + " buffers (at least 2 needed)");
   buffers_.assign(req.count, Buffer());
-  for (std::uint32_t i = 0; i < req.count; ++i) {
+  auto mmap_buffer = [](std::uint32_t i) {
     v4l2_buffer b;
     std::memset(&b, 0, sizeof b);
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b.memory = V4L2_MEMORY_MMAP;
     b.index = i;
+    return b;
+  };
+  for (std::uint32_t i = 0; i < req.count; ++i) {
+    v4l2_buffer b = mmap_buffer(i);
     if (Xioctl(VIDIOC_QUERYBUF, &b) < 0) {
       const int e = errno;
       StopStreaming();
@@ -556,11 +560,7 @@ void V4l2Device::StartStreaming() {
     buffers_[i] = {p, b.length};
   }
   for (std::uint32_t i = 0; i < req.count; ++i) {
-    v4l2_buffer b;
-    std::memset(&b, 0, sizeof b);
-    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    b.memory = V4L2_MEMORY_MMAP;
-    b.index = i;
+    v4l2_buffer b = mmap_buffer(i);
     if (Xioctl(VIDIOC_QBUF, &b) < 0) {
       const int e = errno;
       StopStreaming();

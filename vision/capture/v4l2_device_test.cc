@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "vision/capture/emulated_v4l2.h"
 #include "vision/capture/v4l2_frame_source.h"
+#include "tests/testing/testing.h"
 
 namespace meshsteer::capture {
 namespace {
@@ -38,13 +39,18 @@ V4l2StreamOptions Yuyv(std::uint32_t w = 320, std::uint32_t h = 240, double rate
   return o;
 }
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError)";
+
+// Largest channel error at the cell centres of the emulator's 320 x 240 test pattern of frame k.
+int WorstCellError(const Frame& frame, std::uint32_t k) {
+  int worst = 0;
+  for (std::uint32_t y = 8; y < 240; y += 16)
+    for (std::uint32_t x = 8; x < 320; x += 16) {
+      std::uint8_t bgr[3];
+      EmulatedCellBgr(x, y, k, bgr);
+      const std::uint8_t* p = &frame.pixels[(y * 320 + x) * 3];
+      for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(p[c] - bgr[c]));
+    }
+  return worst;
 }
 
 TEST(V4l2Device, ReportsCapabilitiesFormatsAndControls) {
@@ -109,12 +115,12 @@ TEST(V4l2Device, RefusesAFormatTheDeviceDoesNotOffer) {
   auto device = V4l2Device::Open("/dev/video0");
   V4l2StreamOptions o;
   o.pixelformat = ParseFourcc("H264");
-  const std::string e = ErrorOf([&] { device->Negotiate(o); });
+  const std::string e = testing::InputErrorMessage([&] { device->Negotiate(o); });
   EXPECT_THAT(e, HasSubstr("/dev/video0"));
   EXPECT_THAT(e, HasSubstr("does not offer pixel format H264"));
   EXPECT_THAT(e, HasSubstr("MJPG YUYV"));
-  EXPECT_THAT(ErrorOf([] { ParseFourcc("TOOLONG"); }), HasSubstr("not a pixel format"));
-  EXPECT_THAT(ErrorOf([&] { device->Negotiate(Yuyv(320, 0)); }),
+  EXPECT_THAT(testing::InputErrorMessage([] { ParseFourcc("TOOLONG"); }), HasSubstr("not a pixel format"));
+  EXPECT_THAT(testing::InputErrorMessage([&] { device->Negotiate(Yuyv(320, 0)); }),
               HasSubstr("both width and height"));
 }
 
@@ -217,7 +223,7 @@ TEST(V4l2Device, UnplugMidStreamKeepsTheFramesBeforeAndSaysWhere) {
   EXPECT_EQ(f.emulator.MappedBuffers(), 0);
   EXPECT_EQ(f.emulator.OpenFiles(), 0);
   // The node is gone: opening it again says so.
-  EXPECT_THAT(ErrorOf([] { V4l2Device::Open("/dev/video0"); }), HasSubstr("no such camera device"));
+  EXPECT_THAT(testing::InputErrorMessage([] { V4l2Device::Open("/dev/video0"); }), HasSubstr("no such camera device"));
 }
 
 TEST(V4l2Device, RetriesEintrAndWaitsOnEagain) {
@@ -295,17 +301,17 @@ TEST(V4l2Device, ClearErrorsForMissingBusyAndNonCaptureDevices) {
   meta.video_capture = false;
   Fixture f(EmulatedDeviceOptions{});
   f.emulator.AddDevice(meta);
-  EXPECT_EQ(ErrorOf([] { V4l2Device::Open("/dev/video9"); }),
+  EXPECT_EQ(testing::InputErrorMessage([] { V4l2Device::Open("/dev/video9"); }),
             "/dev/video9: no such camera device (is it plugged in?)");
-  EXPECT_THAT(ErrorOf([] { V4l2Device::Open("/dev/video1"); }),
+  EXPECT_THAT(testing::InputErrorMessage([] { V4l2Device::Open("/dev/video1"); }),
               HasSubstr("/dev/video1: not a video capture device"));
   auto first = V4l2Device::Open("/dev/video0");
   first->Negotiate(Yuyv());
   first->StartStreaming();
   auto second = V4l2Device::Open("/dev/video0");  // opening twice is allowed, streaming is not
-  EXPECT_THAT(ErrorOf([&] { second->Negotiate(Yuyv()); }),
+  EXPECT_THAT(testing::InputErrorMessage([&] { second->Negotiate(Yuyv()); }),
               HasSubstr("/dev/video0: the camera is busy"));
-  EXPECT_THAT(ErrorOf([&] { second->StartStreaming(); }), HasSubstr("busy"));
+  EXPECT_THAT(testing::InputErrorMessage([&] { second->StartStreaming(); }), HasSubstr("busy"));
   V4l2Frame frame;
   EXPECT_EQ(first->Read(&frame).status, V4l2ReadStatus::kFrame);  // the first stream is unharmed
 }
@@ -373,15 +379,7 @@ TEST(V4l2FrameSource, MjpegDecodesAndTruncatedFramesAreSkippedAndCounted) {
   for (std::uint32_t k : want) {
     ASSERT_TRUE(mjpg->Next(&frame));
     EXPECT_EQ(mjpg->last_sequence(), k);
-    int worst = 0;
-    for (std::uint32_t y = 8; y < 240; y += 16)  // cell centres
-      for (std::uint32_t x = 8; x < 320; x += 16) {
-        std::uint8_t bgr[3];
-        EmulatedCellBgr(x, y, k, bgr);
-        const std::uint8_t* p = &frame.pixels[(y * 320 + x) * 3];
-        for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(p[c] - bgr[c]));
-      }
-    EXPECT_LE(worst, 12) << "sequence " << k;
+    EXPECT_LE(WorstCellError(frame, k), 12) << "sequence " << k;
   }
   EXPECT_EQ(mjpg->undecodable_frames(), 1);
 }
@@ -398,15 +396,7 @@ TEST(V4l2FrameSource, MjpegWithoutHuffmanTablesDecodes) {
     ASSERT_TRUE(source->Next(&frame));
     const auto with = EmulatedJpeg(320, 240, k, 95), without = EmulatedJpeg(320, 240, k, 95, true);
     EXPECT_LT(without.size(), with.size());  // the DHT segments are really gone
-    int worst = 0;
-    for (std::uint32_t y = 8; y < 240; y += 16)
-      for (std::uint32_t x = 8; x < 320; x += 16) {
-        std::uint8_t bgr[3];
-        EmulatedCellBgr(x, y, k, bgr);
-        const std::uint8_t* p = &frame.pixels[(y * 320 + x) * 3];
-        for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(p[c] - bgr[c]));
-      }
-    EXPECT_LE(worst, 12) << "sequence " << k;
+    EXPECT_LE(WorstCellError(frame, k), 12) << "sequence " << k;
   }
   EXPECT_EQ(source->undecodable_frames(), 0);
 }
