@@ -154,7 +154,7 @@ Eigen::Vector3f MarkerColour(int k) {
       {0.95f, 0.90f, 0.10f},  // yellow
       {0.90f, 0.10f, 0.90f},  // magenta
       {0.10f, 0.90f, 0.90f},  // cyan
-      {0.55f, 0.95f, 0.10f},  // lime (orange was lost in the floor's and walls' hues)
+      {0.55f, 0.95f, 0.10f},  // lime (orange was lost in the horse's brown skin)
       {0.55f, 0.20f, 0.95f},  // violet
   };
   return kPalette[k % 8];

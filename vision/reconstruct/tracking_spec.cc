@@ -71,7 +71,7 @@ std::string TrackingSpec::ColourName(int colour_id) const {
 
 double TrackingSpec::ColourTolerance(int colour_id) const {
   const double hue = ColourHue(colour_id);
-  // At most 12 degrees: wider windows take in backgrounds (the synthetic floor is at ~30).
+  // At most 12 degrees: wider windows take in the synthetic horse's brown skin (~30 deg).
   double gap = 24.0;
   for (int c = 0; c < num_colours(); ++c)
     if (c != colour_id) gap = std::min(gap, HueDistance(hue, ColourHue(c)));
