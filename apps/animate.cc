@@ -1,6 +1,7 @@
 // meshsteer animate: one mesh frame per marker frame from a trained model (paper section 5),
-// with missing markers held at their last good value (flagged), a plausibility report (edge
-// error against the rest mesh, seams, jitter) and optionally a contact sheet.
+// with missing markers filled for synthesis (moved with their nearest markers, else held;
+// flagged), a plausibility report (edge error against the rest mesh, seams, jitter) and
+// optionally a contact sheet.
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
@@ -84,7 +85,9 @@ int RunAnimate(const AnimateOptions& options, std::ostream& out) {
   out << std::fixed << std::setprecision(2) << "synthesised " << report.num_frames << " frames in "
       << report.seconds << " s (" << report.ms_per_frame << " ms per frame)\n";
   if (report.filled_values > 0) {
-    out << "warning: " << report.filled_values << " missing marker values held at their last good value, in "
+    out << "warning: " << report.filled_values << " missing marker values filled ("
+        << report.filled_by_neighbours << " moved with their nearest markers, "
+        << report.filled_values - report.filled_by_neighbours << " held at the nearest seen value), in "
         << report.frames_with_filled_markers.size() << " frames:";
     for (size_t i = 0; i < report.frames_with_filled_markers.size() && i < 12; ++i)
       out << " " << report.frames_with_filled_markers[i] + 1;

@@ -53,7 +53,7 @@ TEST(Meshsteer, DemoWritesEveryFormatAndInfoReadsThem) {
   EXPECT_LT(RmsPercent(out + "/scenes/trot/mesh", out + "/horse_trot.glb"), 0.6);
   const std::string summary = Slurp(fs::path(out) / "summary.txt");
   EXPECT_NE(summary.find("global ridge"), std::string::npos) << summary;
-  // Part 2's stage errors (measured: cameras within 19.1 mm, mesh 3.76 % against 2.13 % from
+  // Part 2's stage errors (measured: cameras within 19.1 mm, mesh 2.86 % against 2.13 % from
   // the exact markers; docs/end-to-end.md).
   EXPECT_NE(summary.find("end to end: mesh RMS"), std::string::npos) << summary;
   EXPECT_NE(summary.find("calibration (gauge fixed by the cameras)"), std::string::npos) << summary;
@@ -208,13 +208,15 @@ TEST(Meshsteer, TrainAndAnimateSynchronizedTube) {
   // The training motion itself comes back closely (measured 0.0xx RMS%; the tube's d is 1.0 m).
   EXPECT_LT(RmsPercent(tube, out), 0.5);
 
-  // 10 % of the marker values missing: held, flagged, and still a sound mesh.
+  // 10 % of the marker values missing: filled (moved with the nearest markers, or held),
+  // flagged, and still a sound mesh.
   const std::string holey = (dir / "holey.csv").string();
   ASSERT_EQ(RunMeshsteer(dir, "markers-from-mesh --mesh '" + tube + "' --spec '" + spec + "' --dropout 0.1 --seed 3 -o '" + holey + "'").status, 0);
   const std::string out2 = (dir / "holey_frames").string();
   const RunResult filled = RunMeshsteer(dir, "animate --model '" + model + "' --markers '" + holey + "' -o '" + out2 + "'");
   ASSERT_EQ(filled.status, 0) << filled.err;
-  EXPECT_NE(filled.out.find("missing marker values held"), std::string::npos) << filled.out;
+  EXPECT_NE(filled.out.find("missing marker values filled"), std::string::npos) << filled.out;
+  EXPECT_NE(filled.out.find("moved with their nearest markers"), std::string::npos) << filled.out;
   EXPECT_TRUE(fs::exists(fs::path(out2) / "000048.obj"));
   EXPECT_LT(RmsPercent(tube, out2), 3.0);
 }

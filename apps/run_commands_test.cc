@@ -78,7 +78,7 @@ double Number(const std::string& text, const std::string& pattern) {
 }
 
 // Calibrated from the board videos, the world expressed in the synthetic world's frame.
-TEST_F(RunCommandTest, VideosToMeshScoredAgainstTheExactMarkers) {
+TEST_F(RunCommandTest, VideosToMeshWithinOneAndAHalfTimesTheExactMarkersError) {
   const fs::path out = Dir() / "out";
   const testing::ProgramResult r =
       Meshsteer(Dir(), "run" + CalibArgs() + " --world-from " + Q(Dir() / "calib" / "rig.yaml") +
@@ -96,12 +96,11 @@ TEST_F(RunCommandTest, VideosToMeshScoredAgainstTheExactMarkers) {
   std::printf("calibration max %.1f mm, markers median %.3f mm, mesh RMS %.3f %% vs %.3f %% (ratio %.2f)\n",
               calib_mm, marker_median, tracked, exact, tracked / exact);
   // Measured (60 frames): cameras within 19.1 mm and 0.28 deg after the gauge is fixed, 3D
-  // markers median 13.3 mm (RMS 50 mm from a few wrong identities), mesh 3.49 % against 2.13 %
-  // from the exact markers: ratio 1.64, short of the issue's 1.5. The bounds hold the
-  // measured figures.
+  // markers median 13.3 mm (RMS 50 mm from a few wrong identities), mesh 2.66 % against
+  // 2.13 % from the exact markers: ratio 1.25 (issue 7: within 1.5).
   EXPECT_LT(calib_mm, 40.0);
   EXPECT_LT(marker_median, 20.0);
-  EXPECT_LE(tracked, 2.0 * exact);
+  EXPECT_LE(tracked, 1.5 * exact);
   EXPECT_NE(testing::ReadTextFile(out / "report.md").find("Against the ground truth"), std::string::npos);
 }
 

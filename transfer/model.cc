@@ -1,5 +1,7 @@
 #include "transfer/model.h"
 
+#include "transfer/marker_fill.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -474,28 +476,18 @@ MeshSequence Model::Synthesize(const SynthesizeOptions& options, const MarkerTra
   const std::string why = solver.Check();
   if (!why.empty()) ThrowInputError("synthesis options", "", why);
   SynthesizeReport rep;
-  std::vector<Eigen::Matrix3Xd> frames(fcount, Eigen::Matrix3Xd(3, m));
-  for (int mk = 0; mk < m; ++mk) {
-    if (markers.CountValid(columns[mk]) == 0)
-      ThrowInputError("markers", "marker '" + spec.names[mk] + "'", "no valid value in any frame");
-    int first_valid = 0;
-    while (!markers.valid(first_valid, columns[mk])) ++first_valid;
-    Eigen::Vector3d last = markers.position(first_valid, columns[mk]);
-    for (int f = 0; f < fcount; ++f) {
-      if (markers.valid(f, columns[mk])) {
-        last = markers.position(f, columns[mk]);
-      } else {
-        ++rep.filled_values;
-        if (rep.frames_with_filled_markers.empty() || rep.frames_with_filled_markers.back() != f)
-          rep.frames_with_filled_markers.push_back(f);
-      }
-      frames[f].col(mk) = options.mesh_from_markers * (options.marker_scale * last);
-    }
-  }
-  std::sort(rep.frames_with_filled_markers.begin(), rep.frames_with_filled_markers.end());
-  rep.frames_with_filled_markers.erase(
-      std::unique(rep.frames_with_filled_markers.begin(), rep.frames_with_filled_markers.end()),
-      rep.frames_with_filled_markers.end());
+  // Missing values: moved with their nearest markers (rest mesh distances), else held.
+  Eigen::Matrix3Xd layout(3, m);
+  for (int mk = 0; mk < m; ++mk) layout.col(mk) = rest.col(spec.vertices[mk]);
+  MarkerFillReport fill;
+  std::vector<Eigen::Matrix3Xd> frames =
+      FillMissingMarkers(markers, columns, spec.names, layout, MarkerFillOptions(), &fill);
+  for (Eigen::Matrix3Xd& frame : frames)
+    for (int mk = 0; mk < m; ++mk)
+      frame.col(mk) = options.mesh_from_markers * Eigen::Vector3d(options.marker_scale * frame.col(mk));
+  rep.filled_values = fill.moved + fill.held;
+  rep.filled_by_neighbours = fill.moved;
+  rep.frames_with_filled_markers = fill.frames;
   const bool use_positions = options.use_marker_positions < 0 ? markers_in_mesh_space
                                                              : options.use_marker_positions > 0;
   MeshSequence out;

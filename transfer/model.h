@@ -116,7 +116,8 @@ struct SynthesizeOptions {
 
 struct SynthesizeReport {
   int num_frames = 0;
-  int filled_values = 0;             // missing marker values replaced (hold / nearest valid)
+  int filled_values = 0;             // missing marker values replaced (transfer/marker_fill.h)
+  int filled_by_neighbours = 0;      // of those, moved with their nearest markers (else held)
   std::vector<int> frames_with_filled_markers;  // 0-based
   double seconds = 0.0;
   double ms_per_frame = 0.0;
