@@ -40,9 +40,14 @@ if(TARGET apps_commands_test)
 endif()
 
 # Calibration commands (issue 5): calibrate and board on small synthetic scenes (seconds).
+# Labelled ceres-covariance: under ASan, ceres::Covariance (Debian's static libceres.a, built
+# without the sanitizer) frees a matrix that an instrumented Eigen instantiation allocated with
+# Eigen's hand-made aligned malloc ("bad-free" inside CovarianceImpl); the sanitizer run skips
+# it, the normal suite runs it.
 meshsteer_add_test(apps_calibrate_commands_test SRCS calibrate_commands_test.cc
                    DEPS meshsteer_commands meshsteer_scene meshsteer_calib opencv_core
-                        opencv_imgcodecs opencv_videoio)
+                        opencv_imgcodecs opencv_videoio
+                   LABELS ceres-covariance)
 if(TARGET apps_calibrate_commands_test)
   target_compile_definitions(apps_calibrate_commands_test PRIVATE
                              MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>"
