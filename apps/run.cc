@@ -300,9 +300,9 @@ int RunRun(const RunCommandOptions& options, std::ostream& out) {
     Stage(out, "meshsteer calibrate (" + std::to_string(c.cameras.size()) + " board videos)", c, RunCalibrate, &seconds);
     report << "| calibrate | " << std::fixed << std::setprecision(1) << seconds << " | rig.yaml, calibration/report.md |\n";
     rig_path = c.output;
+    CameraRig rig = ReadRig(rig_path);
     if (!options.world_from.empty()) {
       const CameraRig reference = ReadRig(options.world_from);
-      CameraRig rig = ReadRig(rig_path);
       if (reference.num_cameras() != rig.num_cameras())
         ThrowInputError(options.world_from, "", "--world-from: the rig has another number of cameras");
       rig = MoveWorld(rig, AlignRigs(rig, reference));
@@ -311,7 +311,6 @@ int RunRun(const RunCommandOptions& options, std::ostream& out) {
       out << "   world frame: that of " << options.world_from << " (rotation and position; the scale is the board's)\n";
     }
     if (truth_rig) {
-      const CameraRig rig = ReadRig(rig_path);
       // Gauge: compare in the truth's world frame, moved there by the cameras themselves.
       calibration_errors = CompareRigs(MoveWorld(rig, AlignRigs(rig, *truth_rig)), *truth_rig);
       out << "   against the true rig (" << options.truth << "/rig.yaml):\n" << calibration_errors;
@@ -329,9 +328,11 @@ int RunRun(const RunCommandOptions& options, std::ostream& out) {
   track.force = true;
   const std::string track_text = Stage(out, "meshsteer track", track, RunTrack, &seconds);
   report << "| track | " << std::fixed << std::setprecision(1) << seconds << " | markers.c3d |\n";
+  const CameraRig rig = ReadRig(rig_path);
+  const MarkerTrajectories tracked = ReadMarkers(track.output);
   std::string marker_errors;
   if (truth_markers) {
-    const MarkerErrors e = CompareMarkers(ReadMarkers(track.output), *truth_markers);
+    const MarkerErrors e = CompareMarkers(tracked, *truth_markers);
     std::ostringstream s;
     s << std::fixed << std::setprecision(3) << "  3D markers: RMS " << e.rms_mm << " mm, median "
       << e.median_mm << " mm, max " << e.max_mm << " mm over " << e.tracked << " tracked values of " << e.truth_values << " ("
@@ -363,8 +364,6 @@ int RunRun(const RunCommandOptions& options, std::ostream& out) {
          << " | animation.glb, animation_obj/, contact_sheet.png |\n";
   {
     const auto preview_start = std::chrono::steady_clock::now();
-    const CameraRig rig = ReadRig(rig_path);
-    MarkerTrajectories tracked = ReadMarkers(track.output);
     const std::string preview =
         WriteSideBySide(dir, options.cameras[0], rig.cameras[0], tracked, animation, model.up,
                         tracked.rate_hz() > 0 ? tracked.rate_hz() : 30.0, out);

@@ -85,12 +85,15 @@ std::vector<int> Assign(const std::vector<std::vector<double>>& cost, int num_po
   return best;
 }
 
-// RMS residual of the best similarity transform mapping the reference columns onto the
-// points (pairs with a finite reference only; kInf with fewer than 4).
-double SimilarityResidual(const std::vector<Eigen::Vector3d>& reference,
-                          const std::vector<Eigen::Vector3d>& points) {
+// The best similarity transform (4 x 4) mapping the reference points onto the points, and its
+// RMS residual (kInf, identity transform, with fewer than 4 pairs).
+Eigen::Matrix4d SimilarityFit(const std::vector<Eigen::Vector3d>& reference,
+                              const std::vector<Eigen::Vector3d>& points, double* residual) {
   const int n = static_cast<int>(reference.size());
-  if (n < 4) return kInf;
+  if (n < 4) {
+    *residual = kInf;
+    return Eigen::Matrix4d::Identity();
+  }
   Eigen::Matrix3Xd a(3, n), b(3, n);
   for (int i = 0; i < n; ++i) {
     a.col(i) = reference[i];
@@ -98,7 +101,8 @@ double SimilarityResidual(const std::vector<Eigen::Vector3d>& reference,
   }
   const Eigen::Matrix4d t = Eigen::umeyama(a, b, true);
   const Eigen::Matrix3Xd mapped = (t.topLeftCorner<3, 3>() * a).colwise() + t.topRightCorner<3, 1>();
-  return std::sqrt((mapped - b).colwise().squaredNorm().mean());
+  *residual = std::sqrt((mapped - b).colwise().squaredNorm().mean());
+  return t;
 }
 
 }  // namespace
@@ -137,6 +141,8 @@ ColourMarkerTracker::ColourMarkerTracker(const CameraRig& rig, std::vector<int> 
                           ": their identities need a reference layout (marker positions in one "
                           "pose, e.g. from the mesh the spec's vertices belong to)");
   }
+  for (int c : marker_colour_)
+    colour_index_.push_back(static_cast<int>(std::lower_bound(colours_.begin(), colours_.end(), c) - colours_.begin()));
   last_.assign(m, Eigen::Vector3d::Zero());
   before_last_ = last_;
   since_last_s_.assign(m, 0.0);
@@ -254,8 +260,7 @@ bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by
   const int num_colours = static_cast<int>(colours_.size());
   std::vector<std::vector<int>> markers_of(num_colours);
   for (int k = 0; k < m; ++k)
-    markers_of[std::lower_bound(colours_.begin(), colours_.end(), marker_colour_[k]) - colours_.begin()]
-        .push_back(k);
+    markers_of[ColourIndex(k)].push_back(k);
   int available = 0;
   for (int c = 0; c < num_colours; ++c)
     available += std::min<int>(markers_of[c].size(), points_by_colour[c].size());
@@ -280,7 +285,7 @@ bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by
   {
     std::vector<int> usable;
     for (int k = 0; k < m; ++k) {
-      const int c = static_cast<int>(std::lower_bound(colours_.begin(), colours_.end(), marker_colour_[k]) - colours_.begin());
+      const int c = ColourIndex(k);
       if (layout_.col(k).allFinite() && !points_by_colour[c].empty()) usable.push_back(k);
     }
     if (usable.size() < 4) return false;
@@ -304,9 +309,6 @@ bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by
       nearest[far] = -1;
     }
   }
-  auto colour_index = [&](int k) {
-    return static_cast<int>(std::lower_bound(colours_.begin(), colours_.end(), marker_colour_[k]) - colours_.begin());
-  };
   // Labelling for a transform: per colour, the optimal assignment of its markers to its points.
   auto label = [&](const Eigen::Matrix4d& t, std::vector<int>* labelling) {
     labelling->assign(m, -1);
@@ -327,16 +329,9 @@ bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by
     for (int k = 0; k < m; ++k)
       if (labelling[k] >= 0) {
         ref.push_back(layout_.col(k));
-        pts.push_back(points_by_colour[colour_index(k)][labelling[k]].x);
+        pts.push_back(points_by_colour[ColourIndex(k)][labelling[k]].x);
       }
-    *residual = SimilarityResidual(ref, pts);
-    if (!(*residual < kInf)) return Eigen::Matrix4d(Eigen::Matrix4d::Identity());
-    Eigen::Matrix3Xd a(3, ref.size()), b(3, ref.size());
-    for (std::size_t i = 0; i < ref.size(); ++i) {
-      a.col(i) = ref[i];
-      b.col(i) = pts[i];
-    }
-    return Eigen::Matrix4d(Eigen::umeyama(a, b, true));
+    return SimilarityFit(ref, pts, residual);
   };
   // Inliers of a transform: markers within tau of where it puts them, tau = 15 % of the
   // layout's RMS radius (in the transform's scale); the others (limbs in another pose, ghost
@@ -361,7 +356,7 @@ bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by
     for (int k = 0; k < m; ++k) {
       if ((*labelling)[k] < 0) continue;
       const Eigen::Vector3d x = t.topLeftCorner<3, 3>() * layout_.col(k) + t.topRightCorner<3, 1>();
-      if ((points_by_colour[colour_index(k)][(*labelling)[k]].x - x).norm() > tau) (*labelling)[k] = -1;
+      if ((points_by_colour[ColourIndex(k)][(*labelling)[k]].x - x).norm() > tau) (*labelling)[k] = -1;
       else ++count;
     }
     return count;
@@ -380,9 +375,9 @@ bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by
     for (int j = i + 1; j < na; ++j)
       for (int l = j + 1; l < na; ++l) {
         const int ka = anchors[i], kb = anchors[j], kc = anchors[l];
-        const auto& pa = points_by_colour[colour_index(ka)];
-        const auto& pb = points_by_colour[colour_index(kb)];
-        const auto& pc = points_by_colour[colour_index(kc)];
+        const auto& pa = points_by_colour[ColourIndex(ka)];
+        const auto& pb = points_by_colour[ColourIndex(kb)];
+        const auto& pc = points_by_colour[ColourIndex(kc)];
         for (std::size_t qa = 0; qa < pa.size(); ++qa)
           for (std::size_t qb = 0; qb < pb.size(); ++qb)
             for (std::size_t qc = 0; qc < pc.size(); ++qc) {
@@ -489,25 +484,21 @@ void ColourMarkerTracker::LabelLateMarkers(const std::vector<std::vector<Point>>
     }
     if (!layout_.col(k).allFinite()) continue;
     if (!layout_fit) {
-      std::vector<int> labelled;
+      std::vector<Eigen::Vector3d> ref, pts;
       for (int j = 0; j < m; ++j)
-        if ((*point_of_marker)[j] >= 0 && layout_.col(j).allFinite()) labelled.push_back(j);
-      if (labelled.size() < 4) return;
-      Eigen::Matrix3Xd a(3, labelled.size()), b(3, labelled.size());
-      for (std::size_t i = 0; i < labelled.size(); ++i) {
-        a.col(i) = layout_.col(labelled[i]);
-        b.col(i) = current(labelled[i]);
-      }
-      layout_fit = Eigen::umeyama(a, b, true);
+        if ((*point_of_marker)[j] >= 0 && layout_.col(j).allFinite()) {
+          ref.push_back(layout_.col(j));
+          pts.push_back(current(j));
+        }
+      double residual = kInf;
+      layout_fit = SimilarityFit(ref, pts, &residual);
+      if (!(residual < kInf)) return;
     }
     take_nearest(k, layout_fit->topLeftCorner<3, 3>() * layout_.col(k) + layout_fit->topRightCorner<3, 1>());
   }
 }
 
-int ColourMarkerTracker::ColourIndex(int marker) const {
-  return static_cast<int>(std::lower_bound(colours_.begin(), colours_.end(), marker_colour_[marker]) -
-                          colours_.begin());
-}
+int ColourMarkerTracker::ColourIndex(int marker) const { return colour_index_[marker]; }
 
 FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservations>& per_camera,
                                               double dt_s) {
@@ -570,8 +561,7 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
   std::vector<int> assigned_now;
   for (int k = 0; k < m; ++k) {
     const double elapsed = since_last_s_[k] + dt_s;
-    const int c = static_cast<int>(std::lower_bound(colours_.begin(), colours_.end(), marker_colour_[k]) -
-                                   colours_.begin());
+    const int c = ColourIndex(k);
     if (point_of_marker[k] < 0) {
       out.points[k].status = TriangulationStatus::kTooFewViews;
       since_last_s_[k] = elapsed;

@@ -103,7 +103,8 @@ class ColourMarkerTracker {
 
   CameraRig rig_;
   std::vector<int> marker_colour_;
-  std::vector<int> colours_;  // distinct colour ids
+  std::vector<int> colours_;       // distinct colour ids, sorted
+  std::vector<int> colour_index_;  // per marker: its colour's index into colours_
   Eigen::Matrix3Xd layout_;
   ColourTrackerOptions options_;
   ColourTrackerStats stats_;
