@@ -22,7 +22,7 @@ meshsteer_add_library(meshsteer_commands
     train.cc
   DEPS meshsteer_marker_formats meshsteer_mesh_io meshsteer_evaluation meshsteer_calib
        meshsteer_sample_data meshsteer_scene meshsteer_transfer meshsteer_transfer_heldout
-       meshsteer_render meshsteer_capture meshsteer_detect meshsteer_reconstruct opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+       meshsteer_render meshsteer_capture meshsteer_detect meshsteer_reconstruct meshsteer_frontend opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 
 meshsteer_add_executable(meshsteer SRCS main.cc DEPS meshsteer_commands CLI11::CLI11)
 

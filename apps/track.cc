@@ -28,10 +28,7 @@
 #include "vision/capture/frame_source.h"
 #include "transfer/mesh_io.h"
 #include "transfer/model.h"
-#include "vision/detect/apriltag_detector.h"
-#include "vision/detect/colour_marker_detector.h"
-#include "vision/reconstruct/colour_tracker.h"
-#include "vision/reconstruct/tag_centre.h"
+#include "vision/frontend/marker_frontend.h"
 #include "vision/reconstruct/tracking_spec.h"
 #include "vision/reconstruct/triangulate.h"
 
@@ -46,57 +43,21 @@ std::string RigNames(const CameraRig& rig) {
   return s;
 }
 
-// Per camera: its source, its detector and the state of the last frame.
+// Per camera: its source (detection and its counts are the front end's).
 struct CameraStream {
   std::unique_ptr<capture::FrameSource> source;
-  std::unique_ptr<detect::AprilTagDetector> detector;               // tags
-  std::unique_ptr<detect::ColourMarkerDetector> colour_detector;    // or colour markers
   bool alive = true;
-  std::int64_t frames = 0;
-  std::int64_t tags = 0;           // detections of spec markers
-  std::int64_t foreign_tags = 0;   // detections of ids not in the spec
-  FrameObservations observations;  // of the current frame
-  bool has_frame = false;
 };
 
-// Reads and detects the next frame of one camera.
-void ProcessCamera(const CameraRig& rig, const reconstruct::TrackingSpec& spec, int c,
-                   CameraStream* s) {
-  s->has_frame = false;
-  if (!s->alive) return;
+// Reads and detects the next frame of camera c (or tells the front end it has none).
+void ProcessCamera(int c, CameraStream* s, frontend::MarkerFrontEnd* fe) {
   capture::Frame frame;
-  if (!s->source->Next(&frame)) {
+  if (!s->alive || !s->source->Next(&frame)) {
     s->alive = false;
+    fe->Skip(c);
     return;
   }
-  const Camera& camera = rig.cameras[c].camera;
-  FrameObservations& obs = s->observations;
-  if (s->colour_detector) {
-    const detect::ColourMarkerResult r = s->colour_detector->Detect(frame.view(), &camera);
-    obs = detect::ToFrameObservations(r, CameraId(c), frame.index, frame.timestamp_s);
-    s->tags += static_cast<std::int64_t>(obs.observations.size());
-    ++s->frames;
-    s->has_frame = true;
-    return;
-  }
-  const detect::TagDetectionResult r = s->detector->Detect(frame.view(), &camera);
-  obs = FrameObservations();
-  obs.camera = CameraId(c);
-  obs.frame_index = frame.index;
-  obs.timestamp_s = frame.timestamp_s;
-  for (const detect::TagDetection& t : r.tags) {
-    const std::optional<int> m = spec.FindTag(t.id);
-    if (!m) {
-      ++s->foreign_tags;
-      continue;
-    }
-    const std::optional<Eigen::Vector2d> centre = reconstruct::TagCentrePx(camera, t.corners_px);
-    obs.observations.push_back(
-        Observation2D{MarkerId(*m), centre ? *centre : t.centre_px, t.decision_margin});
-    ++s->tags;
-  }
-  ++s->frames;
-  s->has_frame = true;
+  fe->Detect(c, frame.view(), frame.index, frame.timestamp_s);
 }
 
 // The markers' layout for telling same-coloured markers apart: the spec's vertices in a mesh's
@@ -174,52 +135,32 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
                           "; give the videos in the rig's order (" + RigNames(rig) + ")");
   }
 
-  detect::AprilTagDetectorOptions det;
-  det.family = detect::ParseTagFamily(
-      !options.family.empty() ? options.family
-                              : (spec.tag_family.empty() ? "tag36h11" : spec.tag_family));
-  det.quad_decimate = options.decimate;
-  det.max_hamming = options.max_hamming;
-  detect::ColourMarkerDetectorOptions colour_options;
-  for (int c = 0; c < spec.num_colours(); ++c) {
-    detect::ColourRange range;
-    range.id = c;
-    range.name = spec.ColourName(c);
-    range.hue_deg = spec.ColourHue(c);
-    range.hue_tolerance_deg = spec.ColourTolerance(c);
-    colour_options.colours.push_back(range);
-  }
-  std::optional<reconstruct::ColourMarkerTracker> colour_tracker;
-  if (spec.spheres()) {
-    std::vector<int> marker_colour;
-    for (const reconstruct::TrackedMarker& m : spec.markers) marker_colour.push_back(m.colour_id);
-    reconstruct::ColourTrackerOptions tracker_options;
-    tracker_options.triangulation = tri;
-    try {
-      colour_tracker.emplace(rig, marker_colour, ReferenceLayout(options.reference, spec, options.markers),
-                             tracker_options);
-    } catch (const InputError& e) {
-      if (options.reference.empty())
-        ThrowInputError(options.markers, "",
-                        std::string(e.what()) + "; give --reference MESH (the mesh the spec's "
-                                                "vertices belong to) or --reference MODEL.msm");
-      throw;
-    }
+  frontend::FrontEndOptions fe_options;
+  fe_options.family = options.family;
+  fe_options.decimate = options.decimate;
+  fe_options.max_hamming = options.max_hamming;
+  fe_options.triangulation = tri;
+  std::optional<frontend::MarkerFrontEnd> fe;
+  try {
+    fe.emplace(rig, spec,
+               spec.spheres() ? ReferenceLayout(options.reference, spec, options.markers)
+                              : Eigen::Matrix3Xd(),
+               fe_options);
+  } catch (const InputError& e) {
+    if (!spec.spheres() || !options.reference.empty()) throw;
+    ThrowInputError(options.markers, "",
+                    std::string(e.what()) + "; give --reference MESH (the mesh the spec's "
+                                            "vertices belong to) or --reference MODEL.msm");
   }
   std::vector<CameraStream> streams(num_cameras);
   std::int64_t expected_frames = 0;
   for (int c = 0; c < num_cameras; ++c) {
     CameraStream& s = streams[c];
     s.source = capture::OpenFrameSource(options.cameras[c]);
-    const Camera& cam = rig.cameras[c].camera;
-    if (s.source->width() != cam.width_px() || s.source->height() != cam.height_px())
-      ThrowInputError(options.cameras[c], "",
-                      "the video is " + std::to_string(s.source->width()) + "x" +
-                          std::to_string(s.source->height()) + " but rig camera '" +
-                          rig.cameras[c].name + "' (" + options.rig + ") is calibrated for " +
-                          std::to_string(cam.width_px()) + "x" + std::to_string(cam.height_px()));
-    if (spec.spheres()) s.colour_detector = detect::ColourMarkerDetector::Create(colour_options);
-    else s.detector = detect::AprilTagDetector::Create(det);
+    if (const std::string why = frontend::SizeMismatch(rig, c, s.source->width(),
+                                                       s.source->height(), options.rig);
+        !why.empty())
+      ThrowInputError(options.cameras[c], "", why);
     expected_frames = std::max(expected_frames, s.source->frame_count());
   }
   if (options.max_frames > 0)
@@ -240,7 +181,7 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       std::vector<std::exception_ptr> errors(threads);
       auto work = [&](int t) {
         try {
-          for (int c = t; c < num_cameras; c += threads) ProcessCamera(rig, spec, c, &streams[c]);
+          for (int c = t; c < num_cameras; c += threads) ProcessCamera(c, &streams[c], &*fe);
         } catch (...) {
           errors[t] = std::current_exception();
         }
@@ -251,13 +192,10 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       for (std::thread& th : pool) th.join();
       for (const std::exception_ptr& e : errors)
         if (e) std::rethrow_exception(e);
-      std::vector<FrameObservations> per_camera;
-      for (const CameraStream& s : streams)
-        if (s.has_frame) per_camera.push_back(s.observations);
-      if (per_camera.empty()) break;  // every source has ended
-      reconstruct::FrameTriangulation ft =
-          colour_tracker ? colour_tracker->Track(per_camera, 1.0 / rate_hz)
-                         : reconstruct::TriangulateFrame(rig, per_camera, num_markers, tri);
+      if (std::none_of(streams.begin(), streams.end(),
+                       [](const CameraStream& s) { return s.alive; }))
+        break;  // every source has ended
+      reconstruct::FrameTriangulation ft = fe->Reconstruct(1.0 / rate_hz);
       for (int m = 0; m < num_markers; ++m) {
         const reconstruct::TriangulationResult& r = ft.points[m];
         if (r.status == reconstruct::TriangulationStatus::kTooFewViews) continue;
@@ -312,16 +250,17 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   std::vector<std::string> warnings;
   for (int c = 0; c < num_cameras; ++c) {
     const CameraStream& s = streams[c];
-    out << rig.cameras[c].name << " (" << s.source->name() << "): " << s.frames << " frames, "
-        << s.tags << (spec.spheres() ? " blobs of the spec's colours" : " marker detections");
-    if (s.foreign_tags > 0) out << ", " << s.foreign_tags << " tags not in the spec";
+    const frontend::CameraCounts& n = fe->counts(c);
+    out << rig.cameras[c].name << " (" << s.source->name() << "): " << n.frames << " frames, "
+        << n.detections << (spec.spheres() ? " blobs of the spec's colours" : " marker detections");
+    if (n.foreign_tags > 0) out << ", " << n.foreign_tags << " tags not in the spec";
     out << "\n";
     if (!s.source->end_message().empty()) warnings.push_back(s.source->end_message());
-    if (s.frames > 0 && s.tags == 0)
+    if (n.frames > 0 && n.detections == 0)
       warnings.push_back(rig.cameras[c].name + " (" + s.source->name() +
-                         ") saw no marker of the spec in " + std::to_string(s.frames) + " frames");
+                         ") saw no marker of the spec in " + std::to_string(n.frames) + " frames");
   }
-  if (colour_tracker) {
+  if (const reconstruct::ColourMarkerTracker* colour_tracker = fe->colour_tracker()) {
     const reconstruct::ColourTrackerStats& st = colour_tracker->stats();
     out << "colour tracking: " << st.points << " points from " << st.candidates
         << " epipolar pairs, " << st.assigned << " given to markers, " << st.unassigned

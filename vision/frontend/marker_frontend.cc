@@ -1,0 +1,201 @@
+#include "vision/frontend/marker_frontend.h"
+
+#include <chrono>
+#include <map>
+
+#include "core/error.h"
+#include "vision/detect/apriltag_detector.h"
+#include "vision/detect/colour_marker_detector.h"
+#include "vision/reconstruct/tag_centre.h"
+
+namespace meshsteer::frontend {
+
+std::string FrontEndOptions::Check() const {
+  if (!(decimate >= 1.0)) return "decimate must be >= 1";
+  if (max_hamming < 0 || max_hamming > 3) return "max_hamming must be 0..3";
+  if (full_search_interval < 1) return "full_search_interval must be >= 1";
+  return triangulation.Check();
+}
+
+namespace {
+
+using Corners = std::array<Eigen::Vector2d, 4>;
+
+struct CameraState {
+  std::unique_ptr<detect::AprilTagDetector> tags;
+  std::unique_ptr<detect::ColourMarkerDetector> colours;
+  CameraFrameResult result;
+  CameraCounts counts;
+  // Tracking mode: the spec tags of the last two frames (id -> corners).
+  std::map<int, Corners> last, before_last;
+  int frames_since_full = 0;
+};
+
+}  // namespace
+
+struct MarkerFrontEnd::Impl {
+  CameraRig rig;
+  reconstruct::TrackingSpec spec;
+  FrontEndOptions options;
+  std::vector<CameraState> cameras;
+  std::optional<reconstruct::ColourMarkerTracker> colour_tracker;
+
+  void DetectTags(int c, const ImageView& image, CameraState* s) {
+    const Camera& camera = rig.cameras[c].camera;
+    CameraFrameResult& r = s->result;
+    detect::TagDetectionResult found;
+    bool full = true;
+    if (options.tracking_mode && !s->last.empty() &&
+        s->frames_since_full + 1 < options.full_search_interval) {
+      std::vector<detect::TagPrediction> predictions;
+      for (const auto& [id, corners] : s->last) {
+        detect::TagPrediction p;
+        p.id = id;
+        p.corners_px = corners;
+        // Constant velocity when the tag was also seen the frame before.
+        if (const auto it = s->before_last.find(id); it != s->before_last.end())
+          for (int k = 0; k < 4; ++k) p.corners_px[k] += corners[k] - it->second[k];
+        predictions.push_back(p);
+      }
+      found = s->tags->Track(image, predictions, &camera);
+      int spec_tags = 0;
+      for (const detect::TagDetection& t : found.tags) spec_tags += spec.FindTag(t.id) ? 1 : 0;
+      full = spec_tags < static_cast<int>(s->last.size());
+    }
+    if (full) found = s->tags->Detect(image, &camera);
+    r.full_search = full;
+    s->frames_since_full = full ? 0 : s->frames_since_full + 1;
+    if (full) ++s->counts.full_searches;
+    s->before_last = std::move(s->last);
+    s->last.clear();
+    for (const detect::TagDetection& t : found.tags) {
+      const std::optional<int> m = spec.FindTag(t.id);
+      if (!m) {
+        ++s->counts.foreign_tags;
+        continue;
+      }
+      const std::optional<Eigen::Vector2d> centre = reconstruct::TagCentrePx(camera, t.corners_px);
+      r.observations.observations.push_back(
+          Observation2D{MarkerId(*m), centre ? *centre : t.centre_px, t.decision_margin});
+      r.tag_corners.push_back(t.corners_px);
+      s->last[t.id] = t.corners_px;
+    }
+  }
+};
+
+MarkerFrontEnd::MarkerFrontEnd(const CameraRig& rig, const reconstruct::TrackingSpec& spec,
+                               const Eigen::Matrix3Xd& reference_layout,
+                               const FrontEndOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  if (const std::string why = options.Check(); !why.empty())
+    ThrowInputError("", "front end options", why);
+  if (rig.num_cameras() < 1) ThrowInputError("", "rig", "the rig has no camera");
+  impl_->rig = rig;
+  impl_->spec = spec;
+  impl_->options = options;
+  impl_->cameras.resize(rig.num_cameras());
+  if (spec.spheres()) {
+    detect::ColourMarkerDetectorOptions colour_options;
+    for (int c = 0; c < spec.num_colours(); ++c) {
+      detect::ColourRange range;
+      range.id = c;
+      range.name = spec.ColourName(c);
+      range.hue_deg = spec.ColourHue(c);
+      range.hue_tolerance_deg = spec.ColourTolerance(c);
+      colour_options.colours.push_back(range);
+    }
+    std::vector<int> marker_colour;
+    for (const reconstruct::TrackedMarker& m : spec.markers) marker_colour.push_back(m.colour_id);
+    reconstruct::ColourTrackerOptions tracker_options;
+    tracker_options.triangulation = options.triangulation;
+    impl_->colour_tracker.emplace(rig, marker_colour, reference_layout, tracker_options);
+    for (CameraState& s : impl_->cameras)
+      s.colours = detect::ColourMarkerDetector::Create(colour_options);
+  } else {
+    detect::AprilTagDetectorOptions det;
+    det.family = detect::ParseTagFamily(
+        !options.family.empty() ? options.family
+                                : (spec.tag_family.empty() ? "tag36h11" : spec.tag_family));
+    det.quad_decimate = options.decimate;
+    det.max_hamming = options.max_hamming;
+    for (CameraState& s : impl_->cameras) s.tags = detect::AprilTagDetector::Create(det);
+  }
+}
+
+MarkerFrontEnd::~MarkerFrontEnd() = default;
+
+int MarkerFrontEnd::num_cameras() const { return impl_->rig.num_cameras(); }
+int MarkerFrontEnd::num_markers() const { return static_cast<int>(impl_->spec.markers.size()); }
+const CameraRig& MarkerFrontEnd::rig() const { return impl_->rig; }
+const reconstruct::TrackingSpec& MarkerFrontEnd::spec() const { return impl_->spec; }
+
+const CameraFrameResult& MarkerFrontEnd::Detect(int camera, const ImageView& image,
+                                                std::int64_t frame_index, double timestamp_s) {
+  MESHSTEER_CHECK(camera >= 0 && camera < num_cameras());
+  CameraState& s = impl_->cameras[camera];
+  const RigCamera& rc = impl_->rig.cameras[camera];
+  if (image.width != rc.camera.width_px() || image.height != rc.camera.height_px())
+    ThrowInputError("", "camera " + rc.name,
+                    "a frame of " + std::to_string(image.width) + "x" +
+                        std::to_string(image.height) + " arrived, but the rig camera is calibrated for " +
+                        std::to_string(rc.camera.width_px()) + "x" +
+                        std::to_string(rc.camera.height_px()));
+  const auto start = std::chrono::steady_clock::now();
+  CameraFrameResult& r = s.result;
+  r = CameraFrameResult();
+  r.has_frame = true;
+  if (s.colours) {
+    const detect::ColourMarkerResult found = s.colours->Detect(image, &rc.camera);
+    r.observations = detect::ToFrameObservations(found, CameraId(camera), frame_index, timestamp_s);
+  } else {
+    r.observations.camera = CameraId(camera);
+    r.observations.frame_index = frame_index;
+    r.observations.timestamp_s = timestamp_s;
+    impl_->DetectTags(camera, image, &s);
+  }
+  r.detect_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  ++s.counts.frames;
+  s.counts.detections += static_cast<std::int64_t>(r.observations.observations.size());
+  s.counts.detect_ms += r.detect_ms;
+  return r;
+}
+
+void MarkerFrontEnd::Skip(int camera) {
+  MESHSTEER_CHECK(camera >= 0 && camera < num_cameras());
+  impl_->cameras[camera].result = CameraFrameResult();
+}
+
+const CameraFrameResult& MarkerFrontEnd::last(int camera) const {
+  MESHSTEER_CHECK(camera >= 0 && camera < num_cameras());
+  return impl_->cameras[camera].result;
+}
+
+reconstruct::FrameTriangulation MarkerFrontEnd::Reconstruct(double dt_s) {
+  std::vector<FrameObservations> per_camera;
+  for (const CameraState& s : impl_->cameras)
+    if (s.result.has_frame) per_camera.push_back(s.result.observations);
+  if (impl_->colour_tracker) return impl_->colour_tracker->Track(per_camera, dt_s);
+  return reconstruct::TriangulateFrame(impl_->rig, per_camera, num_markers(),
+                                       impl_->options.triangulation);
+}
+
+const CameraCounts& MarkerFrontEnd::counts(int camera) const {
+  MESHSTEER_CHECK(camera >= 0 && camera < num_cameras());
+  return impl_->cameras[camera].counts;
+}
+
+const reconstruct::ColourMarkerTracker* MarkerFrontEnd::colour_tracker() const {
+  return impl_->colour_tracker ? &*impl_->colour_tracker : nullptr;
+}
+
+std::string SizeMismatch(const CameraRig& rig, int camera, int width, int height,
+                         const std::string& rig_path) {
+  const RigCamera& rc = rig.cameras[camera];
+  if (width == rc.camera.width_px() && height == rc.camera.height_px()) return "";
+  return "the video is " + std::to_string(width) + "x" + std::to_string(height) +
+         " but rig camera '" + rc.name + "' (" + rig_path + ") is calibrated for " +
+         std::to_string(rc.camera.width_px()) + "x" + std::to_string(rc.camera.height_px());
+}
+
+}  // namespace meshsteer::frontend

@@ -1,0 +1,113 @@
+// The per-frame marker front end shared by `meshsteer track`, `run` and `live` (issue 6):
+// one camera frame -> its 2D marker observations (AprilTag or colour detection), then all the
+// cameras' observations of one time step -> 3D markers (triangulation, or the colour tracker's
+// identities across cameras and time).
+//
+//   MarkerFrontEnd fe(rig, spec, layout, options);
+//   for each time step:
+//     for each camera c (each on its own thread if wanted): fe.Detect(c, frame) or fe.Skip(c)
+//     FrameTriangulation t = fe.Reconstruct(dt_s);
+//
+// Detect() of different cameras may run at the same time on different threads; Reconstruct()
+// must not overlap with any Detect(). Nothing grows with the take's length: the front end keeps
+// one frame's observations per camera (memory bounded by design).
+#ifndef MESHSTEER_VISION_FRONTEND_MARKER_FRONTEND_H_
+#define MESHSTEER_VISION_FRONTEND_MARKER_FRONTEND_H_
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/camera_rig.h"
+#include "core/image_view.h"
+#include "core/observations.h"
+#include "vision/reconstruct/colour_tracker.h"
+#include "vision/reconstruct/tracking_spec.h"
+#include "vision/reconstruct/triangulate.h"
+
+namespace meshsteer::frontend {
+
+struct FrontEndOptions {
+  std::string family;          // tag family; empty = the spec's, else tag36h11
+  double decimate = 1.0;       // libapriltag quad_decimate for full-frame searches
+  int max_hamming = 1;
+  reconstruct::TriangulationOptions triangulation;
+  // AprilTag tracking mode: after a full-frame search, the next frames search only windows around
+  // the tags found in the previous frame, at full resolution (vision/detect/apriltag_detector.h);
+  // a full frame is searched again every `full_search_interval` frames and whenever the
+  // windows found fewer spec tags than the frame before (a tag lost or a new one may appear).
+  bool tracking_mode = false;
+  int full_search_interval = 10;
+
+  std::string Check() const;  // empty if valid, else what is wrong
+};
+
+// One camera's result for one frame.
+struct CameraFrameResult {
+  bool has_frame = false;
+  FrameObservations observations;  // marker = spec index
+  // Tags: the corners of each observation (same order as observations); empty for colour blobs.
+  std::vector<std::array<Eigen::Vector2d, 4>> tag_corners;
+  bool full_search = true;         // tags: the whole frame was searched (not tracking windows)
+  double detect_ms = 0.0;
+};
+
+// Per camera over the whole run.
+struct CameraCounts {
+  std::int64_t frames = 0;
+  std::int64_t detections = 0;    // detections of spec markers (tags or blobs)
+  std::int64_t foreign_tags = 0;  // tags whose id the spec does not name
+  std::int64_t full_searches = 0; // tags: frames searched whole (the rest: tracking windows)
+  double detect_ms = 0.0;         // total
+};
+
+class MarkerFrontEnd {
+ public:
+  // reference_layout: 3 x M marker layout for telling same-coloured markers apart (colour specs;
+  // may be empty when every colour is unique). InputError for bad options or a layout that
+  // cannot label the spec's markers.
+  MarkerFrontEnd(const CameraRig& rig, const reconstruct::TrackingSpec& spec,
+                 const Eigen::Matrix3Xd& reference_layout, const FrontEndOptions& options);
+  ~MarkerFrontEnd();
+  MarkerFrontEnd(const MarkerFrontEnd&) = delete;
+  MarkerFrontEnd& operator=(const MarkerFrontEnd&) = delete;
+
+  int num_cameras() const;
+  int num_markers() const;
+  const CameraRig& rig() const;
+  const reconstruct::TrackingSpec& spec() const;
+
+  // Detects the markers of camera `camera`'s frame (grey/BGR/BGRA). InputError when the image
+  // size is not the rig camera's.
+  const CameraFrameResult& Detect(int camera, const ImageView& image, std::int64_t frame_index,
+                                  double timestamp_s);
+  // The camera delivered no frame for this time step.
+  void Skip(int camera);
+  const CameraFrameResult& last(int camera) const;
+
+  // The 3D markers of this time step from the cameras' last Detect() (not Skip()); dt_s is the
+  // time since the previous step (the colour tracker's prediction).
+  reconstruct::FrameTriangulation Reconstruct(double dt_s);
+
+  const CameraCounts& counts(int camera) const;
+  // Colour specs only (else nullptr).
+  const reconstruct::ColourMarkerTracker* colour_tracker() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Empty if a video of width x height matches rig camera `camera`'s calibration, else what is
+// wrong ("the video is WxH but rig camera 'cam0' (RIG_PATH) is calibrated for ...").
+std::string SizeMismatch(const CameraRig& rig, int camera, int width, int height,
+                         const std::string& rig_path);
+
+}  // namespace meshsteer::frontend
+
+#endif  // MESHSTEER_VISION_FRONTEND_MARKER_FRONTEND_H_

@@ -1,0 +1,175 @@
+// MarkerFrontEnd on ground truth: a short rendered take of the synthetic world (the horse
+// trotting with 16 AprilTag cards, 3 cameras on a 90 degree arc at 4 m, sensor noise and motion
+// blur on), tracked with full-frame searches and with tracking windows; both against the true
+// 3D marker centres (markers.csv).
+#include "vision/frontend/marker_frontend.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <vector>
+
+#include "calib/rig_io.h"
+#include "core/error.h"
+#include "core/formats/marker_io.h"
+#include "samples/scene/scene_options.h"
+#include "samples/scene/scene_writer.h"
+#include "tests/testing/testing.h"
+#include "vision/capture/frame_source.h"
+
+namespace meshsteer::frontend {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kFrames = 24;
+
+class MarkerFrontEndTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    const scene::SceneOptions options = scene::ParseSceneText(
+        "preset: horse-trot-3cam\nframes: " + std::to_string(kFrames) +
+            "\ncameras:\n  azimuth_start_deg: 20\n  azimuth_span_deg: 90\n"
+            "  ring_radius_m: 4.0\noutput:\n  truth2d: false\n",
+        "test scene", false);
+    scene::WriteScene(options, Scene().string());
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static fs::path Scene() { return dir_->path() / "scene"; }
+
+  struct Accuracy {
+    double rms_mm = 0.0;
+    int tracked = 0;   // values within 2 cm of the truth
+    int wrong = 0;     // values farther than 2 cm
+    std::int64_t full_searches = 0;
+    std::int64_t frames = 0;
+  };
+
+  static Accuracy Track(const FrontEndOptions& options) {
+    const CameraRig rig = ReadRig((Scene() / "rig.yaml").string());
+    const reconstruct::TrackingSpec spec =
+        reconstruct::ReadTrackingSpec((Scene() / "markers.yaml").string());
+    const MarkerTrajectories truth = ReadMarkers((Scene() / "markers.csv").string());
+    MarkerFrontEnd fe(rig, spec, Eigen::Matrix3Xd(), options);
+    std::vector<std::unique_ptr<capture::FrameSource>> sources;
+    for (const RigCamera& c : rig.cameras)
+      sources.push_back(capture::OpenFrameSource((Scene() / (c.name + ".avi")).string()));
+    Accuracy a;
+    double sum2 = 0.0;
+    for (int f = 0; f < kFrames; ++f) {
+      for (int c = 0; c < rig.num_cameras(); ++c) {
+        capture::Frame frame;
+        if (!sources[c]->Next(&frame)) {
+          fe.Skip(c);
+          continue;
+        }
+        fe.Detect(c, frame.view(), frame.index, frame.timestamp_s);
+      }
+      const reconstruct::FrameTriangulation t = fe.Reconstruct(1.0 / 30);
+      for (int m = 0; m < fe.num_markers(); ++m) {
+        if (!t.markers.valid[m]) continue;
+        const std::optional<int> found = truth.FindMarker(spec.markers[m].name);
+        EXPECT_TRUE(found) << spec.markers[m].name;
+        if (!found || !truth.valid(f, *found)) continue;
+        const int tm = *found;
+        const double e = (t.markers.positions_m.col(m) - truth.position(f, tm)).norm();
+        if (e > 0.02) {
+          ++a.wrong;
+          continue;
+        }
+        ++a.tracked;
+        sum2 += e * e;
+      }
+    }
+    for (int c = 0; c < rig.num_cameras(); ++c) {
+      a.full_searches += fe.counts(c).full_searches;
+      a.frames += fe.counts(c).frames;
+    }
+    a.rms_mm = a.tracked ? 1000.0 * std::sqrt(sum2 / a.tracked) : 0.0;
+    return a;
+  }
+
+  static testing::TempDir* dir_;
+};
+testing::TempDir* MarkerFrontEndTest::dir_ = nullptr;
+
+// Measured (24 frames, 3 cameras): full frames 62 values, RMS 0.61 mm; windows with a full search
+// every 2 / 3 / 5 / 10 frames: 57 / 52 / 43 / 39 values in 45 / 32 / 24 / 20 of 72 frames
+// searched whole. Cards turning into view are only found by the next full search: the windows
+// trade values for time, which is why tracking mode is off by default.
+TEST_F(MarkerFrontEndTest, TrackingWindowsAreAsAccurateButMissCardsTurningIntoView) {
+  FrontEndOptions full;
+  const Accuracy a = Track(full);
+  FrontEndOptions windows;
+  windows.tracking_mode = true;
+  windows.full_search_interval = 2;
+  const Accuracy b = Track(windows);
+  windows.full_search_interval = 10;
+  const Accuracy c = Track(windows);
+  std::printf("full frames: %d values, RMS %.2f mm, %d wrong; windows (full search every 2 / 10 "
+              "frames): %d / %d values, RMS %.2f / %.2f mm, %d / %d wrong, %lld / %lld of %lld "
+              "frames searched whole\n",
+              a.tracked, a.rms_mm, a.wrong, b.tracked, c.tracked, b.rms_mm, c.rms_mm, b.wrong,
+              c.wrong, static_cast<long long>(b.full_searches),
+              static_cast<long long>(c.full_searches), static_cast<long long>(b.frames));
+  ASSERT_GT(a.tracked, 50);
+  EXPECT_EQ(a.wrong, 0);
+  EXPECT_EQ(b.wrong, 0);
+  EXPECT_EQ(c.wrong, 0);
+  EXPECT_LT(a.rms_mm, 3.0);
+  EXPECT_EQ(a.full_searches, a.frames);
+  // Windows search at full resolution: the same accuracy (within 10 %); every other frame
+  // searched whole keeps >= 85 % of the values; fewer full searches, fewer values.
+  EXPECT_LT(b.rms_mm, a.rms_mm * 1.1 + 0.05);
+  EXPECT_LT(c.rms_mm, a.rms_mm * 1.1 + 0.05);
+  EXPECT_GE(b.tracked, a.tracked * 0.85);
+  EXPECT_LT(b.full_searches, b.frames * 0.7);
+  EXPECT_LT(c.full_searches, b.full_searches);
+  EXPECT_LE(c.tracked, b.tracked);
+}
+
+TEST_F(MarkerFrontEndTest, AFrameOfTheWrongSizeIsRefusedAndASkippedCameraGivesNoView) {
+  const CameraRig rig = ReadRig((Scene() / "rig.yaml").string());
+  const reconstruct::TrackingSpec spec =
+      reconstruct::ReadTrackingSpec((Scene() / "markers.yaml").string());
+  MarkerFrontEnd fe(rig, spec, Eigen::Matrix3Xd(), FrontEndOptions());
+  std::vector<std::uint8_t> pixels(64 * 48, 128);
+  const ImageView small{64, 48, 1, 64, pixels.data()};
+  try {
+    fe.Detect(0, small, 0, 0.0);
+    FAIL() << "a 64x48 frame was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("64x48"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(rig.cameras[0].name), std::string::npos) << e.what();
+  }
+  // Only camera 0 delivers: every marker is seen by fewer than 2 cameras, so none is made up.
+  capture::Frame frame;
+  auto source = capture::OpenFrameSource((Scene() / (rig.cameras[0].name + ".avi")).string());
+  ASSERT_TRUE(source->Next(&frame));
+  fe.Detect(0, frame.view(), frame.index, frame.timestamp_s);
+  for (int c = 1; c < rig.num_cameras(); ++c) fe.Skip(c);
+  const reconstruct::FrameTriangulation t = fe.Reconstruct(1.0 / 30);
+  for (int m = 0; m < fe.num_markers(); ++m) EXPECT_FALSE(t.markers.valid[m]) << m;
+  EXPECT_EQ(SizeMismatch(rig, 0, 64, 48, "rig.yaml").find("the video is 64x48"), 0u);
+  EXPECT_EQ(SizeMismatch(rig, 0, rig.cameras[0].camera.width_px(),
+                         rig.cameras[0].camera.height_px(), "rig.yaml"),
+            "");
+}
+
+TEST(FrontEndOptions, BadValuesAreNamed) {
+  FrontEndOptions o;
+  EXPECT_EQ(o.Check(), "");
+  o.decimate = 0.5;
+  EXPECT_NE(o.Check().find("decimate"), std::string::npos);
+  o = FrontEndOptions();
+  o.full_search_interval = 0;
+  EXPECT_NE(o.Check().find("full_search_interval"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace meshsteer::frontend
