@@ -13,6 +13,9 @@ meshsteer_add_library(meshsteer_commands
     eval.cc
     file_kind.cc
     info.cc
+    live.cc
+    live_page.cc
+    live_view.cc
     markers_from_mesh.cc
     mesh_pictures.cc
     progress_bar.cc
@@ -23,6 +26,16 @@ meshsteer_add_library(meshsteer_commands
   DEPS meshsteer_marker_formats meshsteer_mesh_io meshsteer_evaluation meshsteer_calib
        meshsteer_sample_data meshsteer_scene meshsteer_transfer meshsteer_transfer_heldout
        meshsteer_render meshsteer_capture meshsteer_detect meshsteer_reconstruct meshsteer_frontend opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+
+# The live view's web server (cpp-httplib, Debian's libcpp-httplib-dev) and where three.js is
+# looked for by default (.ci/setup installs npm's three package there).
+target_link_libraries(meshsteer_commands PRIVATE PkgConfig::HTTPLIB)
+set(MESHSTEER_WEB_DIR "$ENV{HOME}/.cache/meshsteer-web" CACHE PATH
+    "npm folder of the live view's web packages (three, playwright-core for its test)")
+set(MESHSTEER_THREE_DIR "${MESHSTEER_WEB_DIR}/node_modules/three/build" CACHE PATH
+    "three.js build folder served by meshsteer live")
+target_compile_definitions(meshsteer_commands PRIVATE
+                           MESHSTEER_DEFAULT_THREE_DIR="${MESHSTEER_THREE_DIR}")
 
 meshsteer_add_executable(meshsteer SRCS main.cc DEPS meshsteer_commands CLI11::CLI11)
 
@@ -89,4 +102,17 @@ meshsteer_add_test(apps_capture_commands_test SRCS capture_commands_test.cc
 if(TARGET apps_capture_commands_test)
   target_compile_definitions(apps_capture_commands_test PRIVATE MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")
   add_dependencies(apps_capture_commands_test meshsteer)
+endif()
+
+# meshsteer live (issue 7): markers as track tracks them, a mesh per frame, the web view in
+# headless Chromium (playwright-core from MESHSTEER_WEB_DIR, installed by .ci/setup), mistakes.
+meshsteer_add_test(apps_live_commands_test SRCS live_commands_test.cc
+                   DEPS meshsteer_marker_formats opencv_core opencv_imgcodecs LABELS slow)
+if(TARGET apps_live_commands_test)
+  target_compile_definitions(apps_live_commands_test PRIVATE
+                             MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>"
+                             MESHSTEER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             MESHSTEER_WEB_DIR="${MESHSTEER_WEB_DIR}")
+  add_dependencies(apps_live_commands_test meshsteer)
+  set_tests_properties(apps_live_commands_test PROPERTIES TIMEOUT 900)
 endif()

@@ -1,7 +1,9 @@
 #include "apps/command_util.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <optional>
+#include <set>
 
 #include "core/error.h"
 #include "transfer/mesh_io.h"
@@ -74,6 +76,57 @@ void TransformMarkers(const Eigen::Matrix3d& rotation, double scale, MarkerTraje
   for (int f = 0; f < markers->num_frames(); ++f)
     for (int k = 0; k < markers->num_markers(); ++k)
       if (markers->valid(f, k)) markers->Set(f, k, scale * (rotation * markers->position(f, k)));
+}
+
+// The markers' layout for telling same-coloured markers apart: the spec's vertices in a mesh's
+// first frame, or in a trained model's rest mesh (by name). Empty without --reference.
+Eigen::Matrix3Xd ReferenceLayout(const std::string& path, const reconstruct::TrackingSpec& spec,
+                                 const std::string& spec_path) {
+  const int m = static_cast<int>(spec.markers.size());
+  if (path.empty()) return Eigen::Matrix3Xd();
+  Eigen::Matrix3Xd layout(3, m);
+  if (std::filesystem::path(path).extension() == ".msm") {
+    const Model model = LoadModel(path);
+    for (int k = 0; k < m; ++k) {
+      const auto it = std::find(model.spec.names.begin(), model.spec.names.end(), spec.markers[k].name);
+      if (it == model.spec.names.end())
+        ThrowInputError(path, "",
+                        "the model has no marker '" + spec.markers[k].name + "' of " + spec_path +
+                            ": was it trained with another marker spec?");
+      layout.col(k) = model.rest.col(model.spec.vertices[it - model.spec.names.begin()]);
+    }
+    return layout;
+  }
+  const MeshSequence mesh = ReadMeshSequence(path);
+  for (int k = 0; k < m; ++k) {
+    const int v = spec.markers[k].vertex;
+    if (v < 0 || v >= mesh.num_vertices())
+      ThrowInputError(spec_path, "marker " + spec.markers[k].name,
+                      v < 0 ? "--reference needs the marker's `vertex:`"
+                            : "vertex " + std::to_string(v) + " is outside the reference mesh " +
+                                  path + " (" + std::to_string(mesh.num_vertices()) + " vertices)");
+    layout.col(k) = mesh.frames[0].col(v);
+  }
+  return layout;
+}
+
+// The model's markers must all be tracked: a model trained with another spec is refused.
+void CheckModelAgainstSpec(const Model& model, const std::string& model_path,
+                           const reconstruct::TrackingSpec& spec, const std::string& spec_path) {
+  std::set<std::string> tracked;
+  for (const reconstruct::TrackedMarker& m : spec.markers) tracked.insert(m.name);
+  std::string missing;
+  int count = 0;
+  for (const std::string& name : model.spec.names)
+    if (!tracked.count(name)) {
+      if (count < 6) missing += (missing.empty() ? "" : ", ") + name;
+      ++count;
+    }
+  if (count > 0)
+    ThrowInputError(model_path, "",
+                    "the model was trained with another marker spec: " + std::to_string(count) +
+                        " of its " + std::to_string(model.spec.names.size()) + " markers (" +
+                        missing + (count > 6 ? ", ..." : "") + ") are not tracked by " + spec_path);
 }
 
 }  // namespace meshsteer

@@ -9,6 +9,8 @@
 
 #include "core/marker_trajectories.h"
 #include "transfer/mesh_sequence.h"
+#include "transfer/model.h"
+#include "vision/reconstruct/tracking_spec.h"
 
 namespace meshsteer {
 
@@ -32,6 +34,17 @@ Eigen::Matrix3d ParseMarkerAxes(const std::string& text, const std::string& opti
 
 // x <- scale * (rotation * x) for every valid marker value.
 void TransformMarkers(const Eigen::Matrix3d& rotation, double scale, MarkerTrajectories* markers);
+
+// The markers' layout for telling same-coloured markers apart (meshsteer track, live): the
+// tracking spec's vertices in a mesh's first frame, or in a trained model's rest mesh (by
+// name). Empty when `path` is empty. InputError naming the file for a marker it lacks.
+Eigen::Matrix3Xd ReferenceLayout(const std::string& path, const reconstruct::TrackingSpec& spec,
+                                 const std::string& spec_path);
+
+// InputError unless every marker of the model is one the tracking spec tracks (a model trained
+// with another marker spec is refused, naming the missing markers).
+void CheckModelAgainstSpec(const Model& model, const std::string& model_path,
+                           const reconstruct::TrackingSpec& spec, const std::string& spec_path);
 
 }  // namespace meshsteer
 

@@ -177,6 +177,36 @@ struct RunCommandOptions {
 int RunRun(const RunCommandOptions& options, std::ostream& out);
 // --- end run ---
 
+// --- live (issue 7): apps/live.cc, the view apps/live_view.h ---
+struct LiveOptions {
+  std::string rig;                   // calibrated rig (its world = the model's mesh space, unless
+                                     // --marker-axes / --marker-scale say otherwise)
+  std::string markers;               // tracking spec (markers.yaml)
+  std::string model;                 // trained model (meshsteer train)
+  std::string reference;             // colour markers sharing a colour: layout (default: the model)
+  std::vector<std::string> cameras;  // /dev/videoN or video files / image folders, in rig order
+  bool realtime = false;             // files: play at their frame rate (else as fast as possible)
+  bool loop = false;                 // files: start again at the end (a demo that runs on)
+  std::string marker_axes;           // tracked markers -> mesh axes (ParseMarkerAxes)
+  double marker_scale = 1.0;
+  int use_marker_positions = -1;     // -1 as trained
+  std::string host = "127.0.0.1";
+  int port = 8765;                   // 0: any free port
+  bool no_view = false;              // no web view (figures only)
+  std::string three_dir;             // three.js build folder (default: MESHSTEER_THREE_DIR)
+  double seconds = 0.0;              // stop after this long (0: when the sources end)
+  double linger_seconds = 0.0;       // keep serving the last mesh this long after the end
+  int max_frames = 0;                // 0 = all
+  bool tracking_mode = true;         // AprilTag tracking windows between full searches (the
+  int full_search_interval = 3;      // budget of 3 cameras at 30 frames/s on 2 cores needs them)
+  double decimate = 1.0;
+  std::string markers_out;           // also write the tracked markers (.c3d/.trc/.csv)
+  std::string stats_out;             // the figures as JSON
+  bool force = false;
+};
+int RunLive(const LiveOptions& options, std::ostream& out);
+// --- end live ---
+
 // --- capture (issue 6): apps/cameras.cc, apps/record.cc ---
 // V4L2 devices go through capture::CurrentV4l2Syscalls(), so tests install the emulated device.
 struct CamerasOptions {

@@ -112,14 +112,15 @@ TEST(Meshsteer, BadInputGivesOneLineAndNoOutput) {
   EXPECT_FALSE(fs::exists(dir / "one.obj"));
 }
 
-TEST(Meshsteer, CommandLineErrorsAndReservedNames) {
+TEST(Meshsteer, CommandLineErrors) {
   testing::TempDir dir;
   EXPECT_NE(RunMeshsteer(dir, "").status, 0);
   EXPECT_NE(RunMeshsteer(dir, "frobnicate").status, 0);
   EXPECT_EQ(RunMeshsteer(dir, "convert --help").status, 0);
+  // live without its required options: CLI11's usage error names what is missing.
   const RunResult live = RunMeshsteer(dir, "live --camera x");
-  EXPECT_EQ(live.status, 3);
-  EXPECT_NE(live.err.find("not available"), std::string::npos);
+  EXPECT_NE(live.status, 0);
+  EXPECT_NE(live.err.find("--rig"), std::string::npos) << live.err;
 }
 
 TEST(Meshsteer, SynthWritesASceneAndRejectsBadSceneFiles) {

@@ -388,6 +388,63 @@ int main(int argc, char** argv) {
   run_cmd->callback([&] { status = meshsteer::RunRun(run, std::cout); });
   // --- end run ---
 
+  // --- live (issue 7) ---
+  meshsteer::LiveOptions live;
+  CLI::App* live_cmd = app.add_subcommand(
+      "live", "cameras -> markers -> mesh in real time, shown on a local web page (three.js); "
+              "also from video files played at their frame rate (--realtime)");
+  live_cmd->add_option("--rig", live.rig, "calibrated rig (YAML, meshsteer calibrate)")->required();
+  live_cmd->add_option("--markers", live.markers, "tracking spec (markers.yaml)")->required();
+  live_cmd->add_option("--model", live.model, "trained model (meshsteer train)")->required();
+  live_cmd->add_option("--camera", live.cameras,
+                       "/dev/videoN, a video file or an image folder, once per rig camera, in the "
+                       "rig's order")
+      ->required();
+  live_cmd->add_option("--reference", live.reference,
+                       "colour markers sharing a colour: their layout (default: the model's rest mesh)");
+  live_cmd->add_flag("--realtime", live.realtime, "video files: release frames at their frame rate");
+  live_cmd->add_flag("--loop", live.loop, "video files: start again at the end");
+  live_cmd->add_option("--marker-axes", live.marker_axes,
+                       "tracked marker axes -> mesh axes, e.g. x,z,-y (default: the same)");
+  live_cmd->add_option("--marker-scale", live.marker_scale, "tracked marker units -> mesh units")
+      ->capture_default_str();
+  live_cmd->add_option("--marker-positions", live.use_marker_positions,
+                       "markers as positional constraints: -1 as trained, 0 no, 1 yes")
+      ->capture_default_str()
+      ->check(CLI::Range(-1, 1));
+  live_cmd->add_option("--host", live.host, "address of the view")->capture_default_str();
+  live_cmd->add_option("--port", live.port, "port of the view (0: any free port)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 65535));
+  live_cmd->add_flag("--no-view", live.no_view, "no web view: the figures only");
+  live_cmd->add_option("--three", live.three_dir,
+                       "three.js build folder (default: $MESHSTEER_THREE_DIR, else where .ci/setup "
+                       "installed it)");
+  live_cmd->add_option("--seconds", live.seconds, "stop after this long (0: when the sources end)")
+      ->capture_default_str();
+  live_cmd->add_option("--linger", live.linger_seconds,
+                       "keep serving the last mesh this many seconds after the end")
+      ->capture_default_str();
+  live_cmd->add_option("--max-frames", live.max_frames, "stop after this many frames (0 = all)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  live_cmd->add_flag("--tracking-windows,!--no-tracking-windows", live.tracking_mode,
+                     "AprilTags: search windows around last frame's tags between full searches "
+                     "(default; faster, but a tag turning into view waits for the next full search)");
+  live_cmd->add_option("--full-search-interval", live.full_search_interval,
+                       "with --tracking-windows: search the whole frame every N frames")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  live_cmd->add_option("--decimate", live.decimate, "libapriltag quad decimation for full searches")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 8.0));
+  live_cmd->add_option("--markers-out", live.markers_out,
+                       "also write the tracked markers (.c3d, .trc or .csv)");
+  live_cmd->add_option("--stats-out", live.stats_out, "write the figures as JSON");
+  live_cmd->add_flag("--force", live.force, "replace existing outputs");
+  live_cmd->callback([&] { status = meshsteer::RunLive(live, std::cout); });
+  // --- end live ---
+
   // --- capture (issue 6) ---
   meshsteer::CamerasOptions cameras;
   bool cameras_no_controls = false;
@@ -424,19 +481,6 @@ int main(int argc, char** argv) {
     status = meshsteer::RunRecord(record, std::cout);
   });
   // --- end capture ---
-
-  // Names reserved for the commands that later stages bring.
-  const std::map<std::string, std::string> planned = {
-      {"live", "steer a mesh live from cameras"},
-  };
-  for (const auto& [name, what] : planned) {
-    CLI::App* cmd = app.add_subcommand(name, what + " (not available yet)");
-    cmd->allow_extras();
-    cmd->callback([&status, name = name] {
-      std::cerr << "meshsteer " << name << ": not available in this version yet\n";
-      status = 3;
-    });
-  }
 
   try {
     app.parse(argc, argv);

@@ -86,25 +86,6 @@ void CheckTakeVideos(const std::vector<std::string>& videos, std::ostream& out) 
       << ", " << first.frame_count() << " frames at " << first.rate_hz() << " Hz\n";
 }
 
-// The model's markers must all be tracked: a model trained with another spec is refused.
-void CheckModelAgainstSpec(const Model& model, const std::string& model_path,
-                           const reconstruct::TrackingSpec& spec, const std::string& spec_path) {
-  std::set<std::string> tracked;
-  for (const reconstruct::TrackedMarker& m : spec.markers) tracked.insert(m.name);
-  std::string missing;
-  int count = 0;
-  for (const std::string& name : model.spec.names)
-    if (!tracked.count(name)) {
-      if (count < 6) missing += (missing.empty() ? "" : ", ") + name;
-      ++count;
-    }
-  if (count > 0)
-    ThrowInputError(model_path, "",
-                    "the model was trained with another marker spec: " + std::to_string(count) +
-                        " of its " + std::to_string(model.spec.names.size()) + " markers (" +
-                        missing + (count > 6 ? ", ..." : "") + ") are not tracked by " + spec_path);
-}
-
 // world_b_from_world_a for two rigs of the same cameras: rotation = the mean of the per-camera
 // estimates, translation = the mean offset of the camera centres (the scale stays a's).
 Rigid3 AlignRigs(const CameraRig& a, const CameraRig& b) {

@@ -60,38 +60,6 @@ void ProcessCamera(int c, CameraStream* s, frontend::MarkerFrontEnd* fe) {
   fe->Detect(c, frame.view(), frame.index, frame.timestamp_s);
 }
 
-// The markers' layout for telling same-coloured markers apart: the spec's vertices in a mesh's
-// first frame, or in a trained model's rest mesh (by name). Empty without --reference.
-Eigen::Matrix3Xd ReferenceLayout(const std::string& path, const reconstruct::TrackingSpec& spec,
-                                 const std::string& spec_path) {
-  const int m = static_cast<int>(spec.markers.size());
-  if (path.empty()) return Eigen::Matrix3Xd();
-  Eigen::Matrix3Xd layout(3, m);
-  if (fs::path(path).extension() == ".msm") {
-    const Model model = LoadModel(path);
-    for (int k = 0; k < m; ++k) {
-      const auto it = std::find(model.spec.names.begin(), model.spec.names.end(), spec.markers[k].name);
-      if (it == model.spec.names.end())
-        ThrowInputError(path, "",
-                        "the model has no marker '" + spec.markers[k].name + "' of " + spec_path +
-                            ": was it trained with another marker spec?");
-      layout.col(k) = model.rest.col(model.spec.vertices[it - model.spec.names.begin()]);
-    }
-    return layout;
-  }
-  const MeshSequence mesh = ReadMeshSequence(path);
-  for (int k = 0; k < m; ++k) {
-    const int v = spec.markers[k].vertex;
-    if (v < 0 || v >= mesh.num_vertices())
-      ThrowInputError(spec_path, "marker " + spec.markers[k].name,
-                      v < 0 ? "--reference needs the marker's `vertex:`"
-                            : "vertex " + std::to_string(v) + " is outside the reference mesh " +
-                                  path + " (" + std::to_string(mesh.num_vertices()) + " vertices)");
-    layout.col(k) = mesh.frames[0].col(v);
-  }
-  return layout;
-}
-
 }  // namespace
 
 int RunTrack(const TrackCommandOptions& options, std::ostream& out) {

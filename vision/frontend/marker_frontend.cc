@@ -175,6 +175,11 @@ reconstruct::FrameTriangulation MarkerFrontEnd::Reconstruct(double dt_s) {
   std::vector<FrameObservations> per_camera;
   for (const CameraState& s : impl_->cameras)
     if (s.result.has_frame) per_camera.push_back(s.result.observations);
+  return Reconstruct(per_camera, dt_s);
+}
+
+reconstruct::FrameTriangulation MarkerFrontEnd::Reconstruct(
+    const std::vector<FrameObservations>& per_camera, double dt_s) {
   if (impl_->colour_tracker) return impl_->colour_tracker->Track(per_camera, dt_s);
   return reconstruct::TriangulateFrame(impl_->rig, per_camera, num_markers(),
                                        impl_->options.triangulation);

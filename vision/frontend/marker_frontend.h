@@ -93,6 +93,10 @@ class MarkerFrontEnd {
   // The 3D markers of this time step from the cameras' last Detect() (not Skip()); dt_s is the
   // time since the previous step (the colour tracker's prediction).
   reconstruct::FrameTriangulation Reconstruct(double dt_s);
+  // The same from observations the caller gathered (e.g. copied from Detect() results on camera
+  // threads and matched by timestamp): one entry per camera that delivered a frame.
+  reconstruct::FrameTriangulation Reconstruct(const std::vector<FrameObservations>& per_camera,
+                                              double dt_s);
 
   const CameraCounts& counts(int camera) const;
   // Colour specs only (else nullptr).
