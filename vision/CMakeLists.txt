@@ -6,9 +6,7 @@ add_subdirectory(capture)
 #   reconstruct/ triangulation of 3D markers, tracking spec (Ceres and yaml-cpp stay private here)
 add_subdirectory(reconstruct)
 #   overlay/ overlay videos: detections, ids and reprojected 3D markers drawn on camera frames
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/overlay/CMakeLists.txt)
-  add_subdirectory(overlay)
-endif()
+add_subdirectory(overlay)
 #   frontend/ the per-frame marker front end shared by track, run and live: sources -> detection
 #   -> identities -> 3D markers
 add_subdirectory(frontend)
