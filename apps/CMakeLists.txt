@@ -25,7 +25,7 @@ meshsteer_add_library(meshsteer_commands
     train.cc
   DEPS meshsteer_marker_formats meshsteer_mesh_io meshsteer_evaluation meshsteer_calib
        meshsteer_sample_data meshsteer_scene meshsteer_transfer meshsteer_transfer_heldout
-       meshsteer_render meshsteer_capture meshsteer_detect meshsteer_reconstruct meshsteer_frontend opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+       meshsteer_render meshsteer_capture meshsteer_detect meshsteer_reconstruct meshsteer_frontend meshsteer_overlay opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 
 # The live view's web server (cpp-httplib, Debian's libcpp-httplib-dev) and where three.js is
 # looked for by default (.ci/setup installs npm's three package there).
@@ -79,7 +79,7 @@ endif()
 
 # Track command (issue 6): synth renders two 3-camera scenes of 3 frames (about 15 s), track runs.
 meshsteer_add_test(apps_track_commands_test SRCS track_commands_test.cc
-                   DEPS meshsteer_marker_formats meshsteer_calib)
+                   DEPS meshsteer_marker_formats meshsteer_calib opencv_core opencv_videoio)
 if(TARGET apps_track_commands_test)
   target_compile_definitions(apps_track_commands_test PRIVATE
                              MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")

@@ -149,6 +149,7 @@ struct TrackCommandOptions {
   int max_frames = 0;                // 0 = all
   int fill_gap_frames = 5;           // interpolate gaps up to this long (0 = none)
   int threads = 2;                   // detection threads (cameras are split over them)
+  std::string overlay_dir;           // also write per-camera overlay videos here
   bool force = false;
 };
 int RunTrack(const TrackCommandOptions& options, std::ostream& out);

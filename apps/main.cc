@@ -268,6 +268,9 @@ int main(int argc, char** argv) {
   track_cmd->add_option("--threads", track.threads, "detection threads")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));
+  track_cmd->add_option("--overlay", track.overlay_dir,
+                        "also write per-camera overlay videos (DIR/<camera>_overlay.avi): "
+                        "detections, ids and the reprojected 3D markers");
   track_cmd->add_flag("--force", track.force, "replace an existing output");
   track_cmd->callback([&] { status = meshsteer::RunTrack(track, std::cout); });
   // --- end track ---

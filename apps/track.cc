@@ -29,6 +29,7 @@
 #include "transfer/mesh_io.h"
 #include "transfer/model.h"
 #include "vision/frontend/marker_frontend.h"
+#include "vision/overlay/overlay.h"
 #include "vision/reconstruct/tracking_spec.h"
 #include "vision/reconstruct/triangulate.h"
 
@@ -43,21 +44,40 @@ std::string RigNames(const CameraRig& rig) {
   return s;
 }
 
-// Per camera: its source (detection and its counts are the front end's).
+// Per camera: its source and its current frame (detection and its counts are the front end's).
 struct CameraStream {
   std::unique_ptr<capture::FrameSource> source;
   bool alive = true;
+  capture::Frame frame;
+  bool has_frame = false;
 };
 
 // Reads and detects the next frame of camera c (or tells the front end it has none).
 void ProcessCamera(int c, CameraStream* s, frontend::MarkerFrontEnd* fe) {
-  capture::Frame frame;
-  if (!s->alive || !s->source->Next(&frame)) {
+  s->has_frame = s->alive && s->source->Next(&s->frame);
+  if (!s->has_frame) {
     s->alive = false;
     fe->Skip(c);
     return;
   }
-  fe->Detect(c, frame.view(), frame.index, frame.timestamp_s);
+  fe->Detect(c, s->frame.view(), s->frame.index, s->frame.timestamp_s);
+}
+
+// --overlay: this frame of camera c with its detections and the reprojected 3D markers.
+void WriteOverlay(int c, const CameraStream& s, const frontend::MarkerFrontEnd& fe,
+                  const MarkerFrame& markers, const std::vector<std::string>& names,
+                  overlay::OverlayWriter* writer, std::vector<std::string>* problems) {
+  if (!s.has_frame) return;
+  const RigCamera& camera = fe.rig().cameras[c];
+  const frontend::CameraFrameResult& r = fe.last(c);
+  std::vector<overlay::TagOutline> tags;
+  for (std::size_t k = 0; k < r.tag_corners.size(); ++k)
+    tags.push_back(overlay::TagOutline{r.observations.observations[k].marker, r.tag_corners[k]});
+  const overlay::OverlayImage image = overlay::DrawOverlay(
+      overlay::OverlayOptions(), s.frame.view(), camera, r.observations, markers, names,
+      overlay::OverlayHeader(camera.name, s.frame.index, s.frame.timestamp_s), tags);
+  const std::string why = writer->Write(camera.name, image.view());
+  if (!why.empty()) problems->push_back(why);
 }
 
 }  // namespace
@@ -138,6 +158,15 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   const double rate_hz = streams[0].source->rate_hz() > 0 ? streams[0].source->rate_hz() : 30.0;
 
   const int num_markers = static_cast<int>(spec.markers.size());
+  std::vector<std::string> names;
+  for (const reconstruct::TrackedMarker& m : spec.markers) names.push_back(m.name);
+  std::optional<overlay::OverlayWriter> overlay_writer;
+  std::vector<std::string> overlay_problems;
+  if (!options.overlay_dir.empty()) {
+    overlay::OverlayWriterOptions o;
+    o.rate_hz = rate_hz;
+    overlay_writer.emplace(options.overlay_dir, o);
+  }
   std::vector<reconstruct::FrameTriangulation> frames;
   std::vector<int> seen2(num_markers, 0), tracked(num_markers, 0), views_used(num_markers, 0);
   std::vector<double> rms_sum(num_markers, 0.0);
@@ -164,6 +193,26 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
                        [](const CameraStream& s) { return s.alive; }))
         break;  // every source has ended
       reconstruct::FrameTriangulation ft = fe->Reconstruct(1.0 / rate_hz);
+      if (overlay_writer) {
+        std::vector<std::vector<std::string>> problems(threads);
+        auto draw = [&](int t) {
+          try {
+            for (int c = t; c < num_cameras; c += threads)
+              WriteOverlay(c, streams[c], *fe, ft.markers, names, &*overlay_writer, &problems[t]);
+          } catch (...) {
+            errors[t] = std::current_exception();
+          }
+        };
+        std::vector<std::thread> drawers;
+        for (int t = 1; t < threads; ++t) drawers.emplace_back(draw, t);
+        draw(0);
+        for (std::thread& th : drawers) th.join();
+        for (const std::exception_ptr& e : errors)
+          if (e) std::rethrow_exception(e);
+        for (const auto& p : problems)
+          for (const std::string& why : p)
+            if (overlay_problems.size() < 5) overlay_problems.push_back(why);
+      }
       for (int m = 0; m < num_markers; ++m) {
         const reconstruct::TriangulationResult& r = ft.points[m];
         if (r.status == reconstruct::TriangulationStatus::kTooFewViews) continue;
@@ -181,8 +230,6 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
     }
   }
 
-  std::vector<std::string> names;
-  for (const reconstruct::TrackedMarker& m : spec.markers) names.push_back(m.name);
   MarkerTrajectories trajectories(names, static_cast<int>(frames.size()), rate_hz);
   for (int f = 0; f < static_cast<int>(frames.size()); ++f)
     for (int m = 0; m < num_markers; ++m)
@@ -276,6 +323,11 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
         << options.fill_gap_frames << " frames by linear interpolation (--fill-gaps)\n";
   out << "wrote " << options.output << ": " << frames.size() << " frames, " << num_markers
       << " markers, " << trajectories.CountValid() << " values\n";
+  if (overlay_writer) {
+    const overlay::OverlayWriterSummary summary = overlay_writer->Close();
+    out << summary.Message() << "\n";
+    for (const std::string& why : overlay_problems) out << "warning: overlay: " << why << "\n";
+  }
   return 0;
 }
 

@@ -4,6 +4,9 @@
 // and the true 2D visibility (truth2d/camK.csv).
 #include <gtest/gtest.h>
 
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -174,6 +177,26 @@ TEST_F(TrackCommandTest, TracksRenderedTagsWithinAMillimetre) {
   EXPECT_LT(a.max_mm, 2.0);
   EXPECT_GE(a.eligible, 15);
   EXPECT_GE(a.recall(), 0.2);  // measured 0.29: detection-limited (see above)
+}
+
+// --overlay: one MJPEG video per camera with every frame, readable by OpenCV, at the take's
+// size, and the report says what was written.
+TEST_F(TrackCommandTest, OverlayVideosHaveEveryFrameOfEveryCamera) {
+  const fs::path out = dir_->path() / "overlay.csv", overlay = dir_->path() / "overlay";
+  const RunResult r = RunMeshsteer(
+      dir_->path(), Track(Arc() / "rig.yaml", Cameras({"cam0", "cam1", "cam2"}, Arc()), out, Arc()) +
+                        " --overlay " + Q(overlay));
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const std::string cam : {"cam0", "cam1", "cam2"}) {
+    cv::VideoCapture video((overlay / (cam + "_overlay.avi")).string());
+    ASSERT_TRUE(video.isOpened()) << cam;
+    EXPECT_EQ(static_cast<int>(video.get(cv::CAP_PROP_FRAME_COUNT)), 3) << cam;
+    cv::Mat frame;
+    ASSERT_TRUE(video.read(frame)) << cam;
+    EXPECT_EQ(frame.cols, 1280);
+    EXPECT_EQ(frame.rows, 720);
+  }
+  EXPECT_NE(r.out.find("overlay"), std::string::npos) << r.out;
 }
 
 // The preset as it is. Measured: 3 marker-frames visible to 2+ cameras (spread_07), none
