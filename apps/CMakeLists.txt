@@ -104,6 +104,16 @@ if(TARGET apps_capture_commands_test)
   add_dependencies(apps_capture_commands_test meshsteer)
 endif()
 
+# demo --two-performers (issue 7, paper's Figure 1): two synthetic people steer the horse (about
+# 17 s; labelled slow because synth, train and animate take minutes under the sanitizers).
+meshsteer_add_test(apps_two_performers_demo_test SRCS two_performers_demo_test.cc
+                   DEPS meshsteer_transfer meshsteer_mesh_io LABELS slow)
+if(TARGET apps_two_performers_demo_test)
+  target_compile_definitions(apps_two_performers_demo_test PRIVATE
+                             MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")
+  add_dependencies(apps_two_performers_demo_test meshsteer)
+endif()
+
 # meshsteer live (issue 7): markers as track tracks them, a mesh per frame, the web view in
 # headless Chromium (playwright-core from MESHSTEER_WEB_DIR, installed by .ci/setup), mistakes.
 meshsteer_add_test(apps_live_commands_test SRCS live_commands_test.cc

@@ -256,6 +256,7 @@ struct DemoOptions {
   bool formats_only = false;  // only the file-format round trip (seconds)
   bool skip_videos = false;   // part 2 (videos -> mesh) off
   int video_frames = 90;      // frames of the rendered trot
+  bool two_performers = false;  // instead: two performers steer the horse (paper's Figure 1)
 };
 int RunDemo(const DemoOptions& options, std::ostream& out);
 

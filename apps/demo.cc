@@ -9,19 +9,29 @@
 //     rendered for three virtual webcams, are calibrated, tracked and animated with the model
 //     of part 1, each stage scored against the synthetic world's ground truth.
 //  3. The built-in tube sample through every file format and back (round-trip errors).
+// `demo --two-performers` instead runs the paper's Figure 1: two synthetic people walking one
+// behind the other steer the horse, the front one's feet its forelegs and the rear one's its
+// hind legs (not-synchronised training on one take, driven by another; no ground truth, so the
+// summary holds the plausibility figures).
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <map>
 
 #include "apps/commands.h"
+#include "apps/mesh_pictures.h"
 #include "core/atomic_file.h"
 #include "samples/scene/scene_options.h"
+#include "samples/scene/scene_world.h"
 #include "samples/scene/scene_writer.h"
 #include <sstream>
 #include "core/error.h"
 #include "samples/builtin/sample_data.h"
+#include "transfer/evaluation.h"
+#include "transfer/marker_spec.h"
 #include "transfer/mesh_io.h"
+#include "transfer/model.h"
 
 namespace meshsteer {
 namespace {
@@ -180,6 +190,153 @@ void RunVideoDemo(const std::filesystem::path& dir, int frames, std::ostream& ou
   file.Commit();
 }
 
+// One line of the plausibility table: edge error against the rest mesh (mean / max %), seams
+// max %, jitter (% of d per frame).
+std::string PlausibilityRow(const std::string& what, const PlausibilityResult& p, double d,
+                            const std::string& synthesis) {
+  std::ostringstream row;
+  row << std::fixed << std::setprecision(1) << "| " << what << " | " << p.mean_edge_percent
+      << " / " << p.max_edge_percent << " (frame " << p.max_edge_frame + 1 << ") | "
+      << (p.max_seam_edge_percent ? *p.max_seam_edge_percent : 0.0) << " | "
+      << std::setprecision(2) << (d > 0 ? 100.0 * p.jitter_rms / d : 0.0) << " | " << synthesis
+      << " |\n";
+  return row.str();
+}
+
+// The paper's Figure 1: two performers, one behind the other, steer the horse's gallop model.
+void RunTwoPerformersDemo(const std::filesystem::path& dir, std::ostream& out) {
+  namespace fs = std::filesystem;
+  const auto start = std::chrono::steady_clock::now();
+  const fs::path scenes = dir / "scenes";
+  out << "meshsteer demo --two-performers: two people walking one behind the other steer the "
+         "synthetic horse (front feet -> forelegs, rear feet -> hind legs; the paper's Figure 1)\n";
+  out << "\n== synthetic world (meshsteer synth): the horse's gallop (training mesh), and three "
+         "takes of two-performers-3cam (exact 3D markers, no videos): take A trains, takes B and "
+         "C steer\n" << std::flush;
+  WriteHorseScene((scenes / "gallop").string(), "gallop", 60, 30.0);
+  scene::SceneOptions take_a = scene::PresetOptions("two-performers-3cam");
+  take_a.output.video = scene::VideoFormat::kNone;
+  take_a.output.overwrite = true;
+  scene::WriteScene(take_a, (scenes / "performers-a").string());
+  // Take B: the same two people walking faster (1.4 m/s, was 1.2) with quicker strides, the
+  // rear one still 1.2 m behind and half a cycle out of step.
+  scene::SceneOptions take_b = take_a;
+  take_b.gait.speed_mps = 1.4;
+  take_b.gait.stride_frequency_hz = 1.05;
+  take_b.description = "two-performers-3cam, take B: 1.4 m/s, 1.05 strides/s";
+  scene::WriteScene(take_b, (scenes / "performers-b").string());
+  // Take C: take B with the rear performer 1.3 m behind instead of 1.2 m. The spacing is
+  // constant within a take, so the variance adaption (stage D) scales its 10 cm change by the
+  // ratio of the mesh's to the training take's spread, which is large: the failure case.
+  scene::SceneOptions take_c = take_b;
+  take_c.performers.follow_distance_m = 1.3;
+  take_c.description = take_b.description + ", the rear performer 1.3 m behind";
+  scene::WriteScene(take_c, (scenes / "performers-c").string());
+  out << "   wrote " << (scenes / "gallop").string() << "/, performers-a/, -b/, -c/ ("
+      << std::fixed << std::setprecision(1)
+      << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()
+      << " s)\n" << std::defaultfloat;
+
+  // The marker spec: performer markers at the horse's marker vertices.
+  const MarkerSpec horse_spec = ReadMarkerSpec((scenes / "gallop" / "marker_spec.yaml").string());
+  std::map<std::string, int> horse_vertices;
+  for (std::size_t k = 0; k < horse_spec.names.size(); ++k) {
+    horse_vertices[horse_spec.names[k]] = horse_spec.vertices[k];
+  }
+  const fs::path spec_path = dir / "two_performers_spec.yaml";
+  {
+    AtomicOutputFile spec(spec_path);
+    spec.stream() << scene::TwoPerformerHorseSpecYaml(
+        horse_vertices,
+        "# meshsteer demo --two-performers: the front performer's feet steer the forelegs, the\n"
+        "# rear performer's the hind legs (samples/specs/two-performers-horse.yaml is the same)\n");
+    spec.Commit();
+  }
+  out << "   wrote " << spec_path.string() << " (7 markers: front head, upper back, feet; rear "
+         "lower back, feet)\n";
+
+  TrainCommandOptions train;
+  train.mesh = (scenes / "gallop" / "mesh").string();
+  train.markers = (scenes / "performers-a" / "markers.csv").string();
+  train.spec = spec_path.string();
+  train.output = (dir / "horse_two_performers.msm").string();
+  train.force = true;
+  Step(out, "meshsteer train (not synchronized: the markers are two people walking, not the "
+            "horse)", train, RunTrain);
+
+  const Model model = LoadModel(train.output);
+  const double d = BoundingBoxDiagonal(model.rest);
+  MeshView view;
+  view.width = 320;
+  view.height = 240;
+  view.radius = 0.5 * (model.rest.rowwise().maxCoeff() - model.rest.rowwise().minCoeff()).norm();
+  const int sheet_frames = 8;
+  std::vector<std::vector<cv::Mat>> rows;
+  std::vector<std::string> titles;
+  std::ostringstream table;
+  table << "| driving take | edge error vs rest, mean / max % | seams max % | jitter (% of d "
+           "per frame) | synthesis |\n|---|---|---|---|---|\n";
+  struct Take {
+    std::string name, label, glb;
+  };
+  const std::vector<Take> takes = {
+      {"performers-b", "take B (A faster: 1.4 m/s)", "horse_two_performers.glb"},
+      {"performers-c", "take C (B with 1.3 m between them, A had 1.2)",
+       "horse_two_performers_c.glb"}};
+  for (const Take& take : takes) {
+    AnimateOptions animate;
+    animate.model = train.output;
+    animate.markers = (scenes / take.name / "markers.csv").string();
+    animate.output = (dir / take.glb).string();
+    animate.force = true;
+    std::string log;
+    Step(out, "meshsteer animate (" + take.label + " steers the model)", animate, RunAnimate, &log);
+    // "synthesised N frames in X s (Y ms per frame)"
+    std::string synthesis = "-";
+    const std::size_t at = log.find(" ms per frame)");
+    const std::size_t open = at == std::string::npos ? at : log.rfind('(', at);
+    if (open != std::string::npos) synthesis = log.substr(open + 1, at - open - 1) + " ms/frame";
+    // Plausibility (no ground truth).
+    const MeshSequence steered = ReadMeshSequence(animate.output);
+    const PlausibilityResult p = MeasurePlausibility(steered, model.rest, model.labels, nullptr);
+    table << PlausibilityRow("two performers, " + take.label + ", " +
+                                 std::to_string(steered.num_frames()) + " frames at 30 Hz",
+                             p, d, synthesis);
+    // Contact sheet rows: the performers (their true mesh), then the horse, same frames.
+    const MeshSequence performers = ReadMeshSequence((scenes / take.name / "mesh").string());
+    rows.push_back(RenderFrameRow(view, performers, sheet_frames));
+    titles.push_back(take.label + ": the two performers (their true mesh)");
+    rows.push_back(RenderFrameRow(view, steered, sheet_frames));
+    titles.push_back(take.label + ": the horse's gallop model steered by their 7 markers");
+  }
+  // The training gallop itself against the same rest mesh, for scale.
+  const MeshSequence gallop = ReadMeshSequence(train.mesh);
+  table << PlausibilityRow("(the horse's gallop itself, against the rest mesh)",
+                           MeasurePlausibility(gallop, model.rest, model.labels, nullptr), d, "-");
+  const fs::path sheet = dir / "contact_sheet.png";
+  WritePng(sheet.string(), ContactSheet(rows, titles));
+  out << "\n   wrote " << sheet.string()
+      << " (contact sheet: performers and horse, takes B and C)\n";
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  AtomicOutputFile summary(dir / "summary.txt");
+  summary.stream()
+      << "meshsteer demo --two-performers: the synthetic horse's gallop model steered by two\n"
+      << "people walking one behind the other (front feet -> forelegs, rear feet -> hind legs).\n"
+      << "No ground truth exists for this: plausibility only (transfer/evaluation.h\n"
+      << "MeasurePlausibility; d = rest bounding-box diagonal " << std::setprecision(3) << d
+      << ").\n\n"
+      << table.str() << "\ntrained on " << train.markers << "\ndriven by "
+      << (scenes / "performers-b" / "markers.csv").string() << " and "
+      << (scenes / "performers-c" / "markers.csv").string() << "\nspec " << spec_path.string()
+      << "\n" << std::fixed << std::setprecision(1)
+      << "total " << seconds << " s\n";
+  summary.Commit();
+  out << "\n" << table.str() << "\n  done in " << std::fixed << std::setprecision(1) << seconds
+      << " s; outputs in " << dir.string() << "/ (horse_two_performers.glb, contact_sheet.png, "
+      << "summary.txt)\n";
+}
+
 }  // namespace
 
 int RunDemo(const DemoOptions& options, std::ostream& out) {
@@ -189,6 +346,10 @@ int RunDemo(const DemoOptions& options, std::ostream& out) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) ThrowInputError(dir.string(), "", "cannot create output folder: " + ec.message());
+  if (options.two_performers) {
+    RunTwoPerformersDemo(dir, out);
+    return 0;
+  }
 
   if (!options.formats_only) RunTransferDemo(dir, out);
   if (!options.formats_only && !options.skip_videos) RunVideoDemo(dir, options.video_frames, out);

@@ -300,6 +300,9 @@ int main(int argc, char** argv) {
   demo_cmd->add_option("--video-frames", demo.video_frames, "frames of the rendered trot (part 2)")
       ->capture_default_str()
       ->check(CLI::Range(10, 300));
+  demo_cmd->add_flag("--two-performers", demo.two_performers,
+                     "instead: two people walking one behind the other steer the horse (front "
+                     "feet -> forelegs, rear feet -> hind legs; the paper's Figure 1)");
   demo_cmd->callback([&] { status = meshsteer::RunDemo(demo, std::cout); });
 
   // --- calibration (issue 5) ---

@@ -68,6 +68,7 @@ struct Blueprint {
   std::vector<PrimitiveSpec> primitives;
   std::vector<DeformerSpec> deformers;
   std::vector<MarkerSpec> markers;
+  std::vector<MarkerSpec> named_only_markers;  // not in default_marker_names
   std::vector<std::pair<std::string, std::vector<std::string>>> legs, arms;
 };
 
@@ -215,6 +216,8 @@ Blueprint BipedBlueprint() {
                 {"hand_r", "hand_r", 0.5, {-1, 0, 0}},     {"knee_l", "shin_l", 0.0, {0, 0, 1}},
                 {"knee_r", "shin_r", 0.0, {0, 0, 1}},      {"foot_l", "foot_l", 0.6, {0, 1, 0}},
                 {"foot_r", "foot_r", 0.6, {0, 1, 0}}};
+  // Between the shoulder blades; by name only, so the default marker set stays as it was.
+  bp.named_only_markers = {{"upper_back", "chest", 0.3, {0, 0, -1}}};
   return bp;
 }
 
@@ -513,7 +516,11 @@ Creature Build(const Blueprint& bp, const Scales& scales, const CreatureBuildOpt
                     .norm();
   }
   const double mean_edge = edge_sum / c.num_triangles();
-  for (const MarkerSpec& ms : bp.markers) {
+  std::vector<MarkerSpec> marker_specs = bp.markers;
+  marker_specs.insert(marker_specs.end(), bp.named_only_markers.begin(),
+                      bp.named_only_markers.end());
+  for (std::size_t k = 0; k < marker_specs.size(); ++k) {
+    const MarkerSpec& ms = marker_specs[k];
     const int j = joint_index(ms.joint);
     const Vector3d origin = sk.rest_positions_m.col(j) +
                             ms.along_bone * (sk.bone_ends_m.col(j) - sk.rest_positions_m.col(j));
@@ -531,7 +538,7 @@ Creature Build(const Blueprint& bp, const Scales& scales, const CreatureBuildOpt
     }
     MESHSTEER_CHECK(best >= 0) << "marker " << ms.name << " found no vertex";
     c.marker_vertices[ms.name] = best;
-    c.default_marker_names.push_back(ms.name);
+    if (k < bp.markers.size()) c.default_marker_names.push_back(ms.name);
   }
 
   for (const auto& [name, joints] : bp.legs) {

@@ -143,7 +143,8 @@ Creature MakeQuadruped(const QuadrupedOptions& options, CreatureSummary* summary
 
 // Human-like biped. Joints: pelvis (root), spine, chest, neck, head, upperarm/forearm/hand and
 // thigh/shin/foot with suffix _l / _r. Default markers: head, sternum, pelvis (sacrum),
-// shoulder_l/r, elbow_l/r, hand_l/r, knee_l/r, foot_l/r.
+// shoulder_l/r, elbow_l/r, hand_l/r, knee_l/r, foot_l/r; by name also upper_back (between the
+// shoulder blades).
 Creature MakeBiped(const BipedOptions& options, CreatureSummary* summary = nullptr);
 
 // Rest-frame vertices with the pose-dependent shape changes of `pose` (3 x N, metres); equal

@@ -20,3 +20,11 @@ meshsteer_add_executable(scene_docs_images SRCS scene_docs_images.cc
 
 # Developer tool for timing presets: scene_write_tool PRESET|SCENE_FILE OUT_DIR [--overwrite]
 meshsteer_add_executable(scene_write_tool SRCS scene_write_tool.cc DEPS meshsteer_scene)
+
+# The two-performer scene (paper's Figure 1) and its horse marker spec in samples/specs.
+meshsteer_add_test(scene_two_performers_test SRCS two_performers_test.cc
+                   DEPS meshsteer_scene yaml-cpp)
+if(TARGET scene_two_performers_test)
+  target_compile_definitions(scene_two_performers_test PRIVATE
+                             MESHSTEER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()

@@ -167,6 +167,41 @@ const std::vector<Preset>& Presets() {
          o.cameras.azimuth_start_deg = 45.0;
          return o;
        }},
+      {"two-performers-3cam",
+       "two bipeds walking one behind the other (the rear 1.2 m behind, half a cycle out of "
+       "step, a pantomime horse) along a straight 4.8 m path for 4 s at 30 fps; 9 coloured "
+       "spheres on the front one's head and on both people's upper backs, lower backs and feet "
+       "(front_*, rear_*); 3 webcams, true mesh",
+       [] {
+         SceneOptions o;
+         o.creature.kind = "biped";
+         o.creature.size_m = 1.75;
+         o.creature.target_vertices = 6000;
+         o.creature.individual_variation = 0.04;  // two different people
+         o.creature.seed = 0;
+         o.performers.count = 2;
+         o.performers.follow_distance_m = 1.2;
+         o.performers.phase_offset = 0.5;
+         o.performers.rear_seed = 1;
+         o.gait.style = "walk";
+         o.frames = 120;
+         o.fps = 30.0;
+         o.markers.names = {"front_head",    "front_upper_back", "front_pelvis",
+                            "front_foot_l",  "front_foot_r",     "rear_upper_back",
+                            "rear_pelvis",   "rear_foot_l",      "rear_foot_r"};
+         // Coloured spheres (5 cm): cards on the tops of the feet and on the backs face the
+         // ring's cameras edge-on (measured: 0.3-2.4 of the 9 cards visible per camera and
+         // frame, against 4.6-8.4 of 9 spheres).
+         o.markers.kind = MarkerKind::kSphere;
+         o.markers.sphere_radius_m = 0.025;
+         // The path runs along z through the centre: cameras at 90, 210 and 330 degrees keep
+         // at least 3.5 m from it (the horse ring's camera at 20 degrees would be 1.9 m away).
+         ThreeCameraRing(&o);
+         o.cameras.ring_radius_m = 6.0;
+         o.cameras.azimuth_start_deg = 90.0;
+         o.cameras.target_height_m = 0.9;
+         return o;
+       }},
       {"calib-aprilgrid-3cam",
        "a 6x6 AprilGrid (tag36h11, 8.8 cm tags) moved through the volume for 15 s, seen by "
        "the horse-trot-3cam rig",
@@ -490,6 +525,15 @@ void ReadOptions(const YAML::Node& root, const std::string& source, SceneOptions
     s.Finish();
   }
   {
+    Section s(top.Take("performers"), "performers", source);
+    PerformersSceneOptions& p = o->performers;
+    s.Get("count", &p.count);
+    s.Get("follow_distance_m", &p.follow_distance_m);
+    s.Get("phase_offset", &p.phase_offset);
+    s.Get("rear_seed", &p.rear_seed);
+    s.Finish();
+  }
+  {
     Section s(top.Take("board"), "board", source);
     BoardSceneOptions& b = o->board;
     s.Get("kind", &b.kind);
@@ -718,6 +762,12 @@ void SceneOptions::Check(const std::string& source) const {
     } else {
       range("markers.sphere_radius_m", markers.sphere_radius_m, 1e-3, 0.5, "0.001..0.5 m");
     }
+    range("performers.count", performers.count, 1, 2, "1 or 2");
+    if (performers.count == 2) {
+      if (quad) fail("performers.count", "two performers need creature.kind biped, found quadruped");
+      range("performers.follow_distance_m", performers.follow_distance_m, 0.5, 10, "0.5..10 m");
+      range("performers.phase_offset", performers.phase_offset, 0, 0.999999, "in [0, 1) cycles");
+    }
     std::set<std::string> seen;
     for (const std::string& n : markers.names) {
       if (!seen.insert(n).second) fail("markers.names", "repeats '" + n + "'");
@@ -907,6 +957,15 @@ std::string FormatSceneYaml(const SceneOptions& o) {
     << "  tag_border_m: " << Num(m.tag_border_m) << "\n"
     << "  tag_lift_m: " << Num(m.tag_lift_m) << "\n"
     << "  sphere_radius_m: " << Num(m.sphere_radius_m) << "\n";
+  // Written only for two performers, so that one-performer scenes keep their scene.yaml.
+  if (o.performers.count != 1) {
+    const PerformersSceneOptions& p = o.performers;
+    y << "performers:\n"
+      << "  count: " << p.count << "\n"
+      << "  follow_distance_m: " << Num(p.follow_distance_m) << "\n"
+      << "  phase_offset: " << Num(p.phase_offset) << "\n"
+      << "  rear_seed: " << p.rear_seed << "\n";
+  }
   const BoardSceneOptions& b = o.board;
   y << "board:\n"
     << "  kind: " << b.kind << "\n"

@@ -1,7 +1,8 @@
 // Synthetic scenes: everything `meshsteer synth` can vary, the named presets, and scene files.
 //
 // A scene is either a creature performing a gait (mesh sequence + markers, optionally filmed
-// by a rig of webcams) or a calibration board moved through the same capture volume. World
+// by a rig of webcams; for bipeds optionally two, one behind the other: `performers`) or a
+// calibration board moved through the same capture volume. World
 // frame: metres, y up, floor y = 0; the creature's path (or the board's motion) is centred on
 // the world origin in x and z, so cameras placed on a ring around the origin see it.
 //
@@ -79,6 +80,24 @@ struct MarkerSceneOptions {
   // Spheres: colours cycle through a fixed palette of well separated hues (markers.yaml lists
   // each marker's colour).
   double sphere_radius_m = 0.025;
+};
+
+// A second performer (biped scenes): two people walking one behind the other, like the two
+// halves of a pantomime horse (the paper's Figure 1: the front performer's feet steer a horse's
+// forelegs, the rear performer's its hind legs). The rear performer walks the same path
+// follow_distance_m behind (path length between the two roots: it is where the front one was
+// follow_distance_m / speed seconds earlier), with its legs phase_offset cycles behind the
+// front's legs at the same instant (0.5: the rear's right foot steps with the front's left, a
+// trot). With count 2 the mesh holds both bodies (the front's vertices first), the markers are
+// named front_NAME and rear_NAME (NAME a biped marker, e.g. front_foot_l, rear_pelvis), and
+// markers.names lists such names (empty = every default biped marker of both).
+struct PerformersSceneOptions {
+  int count = 1;                   // 1 or 2 (2: biped only)
+  double follow_distance_m = 1.2;  // 0.5..10 m
+  double phase_offset = 0.5;       // cycles, [0, 1)
+  // The rear performer's individual (as creature.seed; with creature.individual_variation > 0
+  // the two bodies differ).
+  std::uint32_t rear_seed = 1;
 };
 
 // A calibration board moved through the capture volume (smooth, seeded motion).
@@ -189,6 +208,7 @@ struct SceneOptions {
   CreatureSceneOptions creature;
   GaitSceneOptions gait;
   MarkerSceneOptions markers;
+  PerformersSceneOptions performers;
   BoardSceneOptions board;
   CameraSceneOptions cameras;
   RenderSceneOptions render;
@@ -200,6 +220,9 @@ struct SceneOptions {
   // by WriteScene / MakeSceneRig, which know the capture volume.
   void Check(const std::string& source = "") const;
   bool has_cameras() const { return output.video != VideoFormat::kNone; }
+  bool two_performers() const {
+    return subject == SubjectKind::kCreature && performers.count == 2;
+  }
 };
 
 // Names of the built-in presets, in display order.

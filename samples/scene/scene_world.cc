@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 #include "core/error.h"
 
@@ -103,10 +104,16 @@ Eigen::Vector3d PathCentringShift(const SceneOptions& options) {
   const creatures::GaitOptions g = MakeSceneGait(options);
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
+  const double lag = options.two_performers() ? RearTimeLag(options) : 0.0;
   for (int f = 0; f < options.frames; ++f) {
     const Eigen::Vector3d p = PathPosition(g, g.start_time_s + f / g.rate_hz);
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
+    if (options.two_performers()) {
+      const Eigen::Vector3d r = PathPosition(g, g.start_time_s + f / g.rate_hz - lag);
+      lo = lo.cwiseMin(r);
+      hi = hi.cwiseMax(r);
+    }
   }
   Eigen::Vector3d shift = -0.5 * (lo + hi);
   shift.y() = 0.0;
@@ -144,6 +151,115 @@ creatures::Pose ScenePoseAt(const creatures::Creature& creature, const SceneOpti
   p.world_from_root =
       Rigid3(Eigen::Quaterniond::Identity(), PathCentringShift(options)) * p.world_from_root;
   return p;
+}
+
+double RearTimeLag(const SceneOptions& options) {
+  return options.performers.follow_distance_m / MakeSceneGait(options).speed_mps;
+}
+
+creatures::Creature MakeRearPerformer(const SceneOptions& options) {
+  SceneOptions rear = options;
+  rear.creature.seed = options.performers.rear_seed;
+  return MakeSceneCreature(rear);
+}
+
+creatures::GaitOptions MakeRearGait(const SceneOptions& options) {
+  creatures::GaitOptions g = MakeSceneGait(options);
+  const double lag = RearTimeLag(options);
+  // Leg i's cycle is f t - phase_i: started lag earlier, phase_i + offset - f lag keeps it
+  // offset cycles behind the front's leg i at the same instant.
+  for (double& p : g.leg_phases) {
+    double q = p + options.performers.phase_offset - g.stride_frequency_hz * lag;
+    q -= std::floor(q);
+    p = q >= 1.0 ? 0.0 : q;
+  }
+  g.start_time_s -= lag;
+  return g;
+}
+
+std::vector<creatures::Pose> MakeRearPoses(const creatures::Creature& rear,
+                                           const SceneOptions& options) {
+  std::vector<creatures::Pose> poses = creatures::GenerateGait(rear, MakeRearGait(options));
+  const Rigid3 shift(Eigen::Quaterniond::Identity(), PathCentringShift(options));
+  for (creatures::Pose& p : poses) p.world_from_root = shift * p.world_from_root;
+  return poses;
+}
+
+creatures::Pose RearPoseAt(const creatures::Creature& rear, const SceneOptions& options,
+                           double time_s) {
+  creatures::GaitOptions g = MakeRearGait(options);
+  g.start_time_s += time_s;
+  g.num_frames = 1;
+  creatures::Pose p = creatures::GenerateGait(rear, g).at(0);
+  p.world_from_root =
+      Rigid3(Eigen::Quaterniond::Identity(), PathCentringShift(options)) * p.world_from_root;
+  return p;
+}
+
+creatures::Creature JoinPerformers(const creatures::Creature& front,
+                                   const creatures::Creature& rear, double follow_distance_m) {
+  creatures::Creature c;
+  c.kind = front.kind;
+  c.name = "two performers";
+  const int nf = front.num_vertices(), nr = rear.num_vertices();
+  Eigen::Matrix3Xd rear_rest = rear.rest_vertices_m;
+  rear_rest.row(2).array() -= follow_distance_m;
+  c.rest_vertices_m = JoinPerformerVertices(front.rest_vertices_m, rear_rest);
+  c.rest_normals = JoinPerformerVertices(front.rest_normals, rear.rest_normals);
+  c.triangles.resize(3, front.num_triangles() + rear.num_triangles());
+  c.triangles << front.triangles, (rear.triangles.array() + nf).matrix();
+  c.part_labels = front.part_labels;
+  const int nj = front.skeleton.num_joints();
+  for (int label : rear.part_labels) c.part_labels.push_back(label + nj);
+  for (const auto& [name, v] : front.marker_vertices) c.marker_vertices["front_" + name] = v;
+  for (const auto& [name, v] : rear.marker_vertices) c.marker_vertices["rear_" + name] = v + nf;
+  for (const std::string& n : front.default_marker_names) {
+    c.default_marker_names.push_back("front_" + n);
+  }
+  for (const std::string& n : rear.default_marker_names) {
+    c.default_marker_names.push_back("rear_" + n);
+  }
+  MESHSTEER_CHECK(c.num_vertices() == nf + nr);
+  return c;
+}
+
+Eigen::Matrix3Xd JoinPerformerVertices(const Eigen::Matrix3Xd& front_vertices_m,
+                                       const Eigen::Matrix3Xd& rear_vertices_m) {
+  Eigen::Matrix3Xd v(3, front_vertices_m.cols() + rear_vertices_m.cols());
+  v << front_vertices_m, rear_vertices_m;
+  return v;
+}
+
+std::vector<PerformerHorseMarker> TwoPerformerHorseMapping() {
+  return {{"front_head", "head"},        {"front_upper_back", "withers"},
+          {"rear_pelvis", "sacrum"},     {"front_foot_l", "hoof_fl"},
+          {"front_foot_r", "hoof_fr"},   {"rear_foot_l", "hoof_hl"},
+          {"rear_foot_r", "hoof_hr"}};
+}
+
+std::string TwoPerformerHorseSpecYaml(const std::map<std::string, int>& horse_marker_vertices,
+                                      const std::string& header) {
+  std::ostringstream y;
+  y << header;
+  y << "markers:   # performer marker (two-performer scene) -> horse vertex (0-based)\n";
+  for (const PerformerHorseMarker& m : TwoPerformerHorseMapping()) {
+    const auto it = horse_marker_vertices.find(m.horse_marker);
+    if (it == horse_marker_vertices.end()) {
+      ThrowInputError("horse markers", "marker '" + m.horse_marker + "'",
+                      "the horse has no marker of that name (the two-performer spec maps " +
+                          m.performer_marker + " onto it)");
+    }
+    y << "  " << m.performer_marker << ": " << it->second << "   # the horse's "
+      << m.horse_marker << "\n";
+  }
+  y << "reference: [rear_pelvis, front_upper_back]   # sacrum - withers, nearly rigid\n"
+    << "limbs:\n"
+    << "  - [front_upper_back, front_foot_l]\n"
+    << "  - [front_upper_back, front_foot_r]\n"
+    << "  - [rear_pelvis, rear_foot_l]\n"
+    << "  - [rear_pelvis, rear_foot_r]\n"
+    << "  - [front_upper_back, front_head]\n";
+  return y.str();
 }
 
 Eigen::Vector3f MarkerColour(int k) {

@@ -109,7 +109,8 @@ struct Instant {
 struct World {
   const SceneOptions* options = nullptr;
   bool creature_scene = true;
-  creatures::Creature creature;
+  creatures::Creature creature;  // with two performers: both, joined (JoinPerformers)
+  std::vector<creatures::Creature> performers;  // two performers: front, rear
   creatures::MarkerSet marker_set;
   std::vector<Eigen::Matrix3Xd> frames;  // mesh frames at f / fps
   std::vector<creatures::MarkerSurfaceFrame> surface;
@@ -132,8 +133,13 @@ struct World {
         in.vertices_m = frames[f];
         in.surface = surface[f];
       } else {
-        const creatures::Pose pose = ScenePoseAt(creature, o, t);
-        in.vertices_m = creatures::PoseVertices(creature, pose);
+        if (performers.empty()) {
+          in.vertices_m = creatures::PoseVertices(creature, ScenePoseAt(creature, o, t));
+        } else {
+          in.vertices_m = JoinPerformerVertices(
+              creatures::PoseVertices(performers[0], ScenePoseAt(performers[0], o, t)),
+              creatures::PoseVertices(performers[1], RearPoseAt(performers[1], o, t)));
+        }
         std::vector<creatures::MarkerSurfaceFrame> s;
         creatures::MarkersFromVertexFrames(creature, {in.vertices_m}, MakeSceneMarkerOptions(o),
                                            &s);
@@ -149,7 +155,20 @@ struct World {
     const SceneOptions& o = *options;
     const Instant in = At(t);
     render::Scene scene;
-    if (creature_scene) {
+    if (creature_scene && !performers.empty()) {
+      // Two bodies: the rear performer in a blue costume, so that the two are told apart.
+      const int nf = performers[0].num_vertices();
+      for (int k = 0; k < 2; ++k) {
+        render::SceneMesh mesh;
+        mesh.name = k == 0 ? "front performer" : "rear performer";
+        mesh.vertices_in_world_m = k == 0 ? in.vertices_m.leftCols(nf)
+                                          : in.vertices_m.rightCols(in.vertices_m.cols() - nf);
+        mesh.triangles = performers[k].triangles;
+        mesh.albedo_rgb = k == 0 ? Eigen::Vector3f(0.78f, 0.62f, 0.52f)
+                                 : Eigen::Vector3f(0.45f, 0.55f, 0.78f);
+        scene.meshes.push_back(std::move(mesh));
+      }
+    } else if (creature_scene) {
       render::SceneMesh mesh;
       mesh.name = creature.name.empty() ? "creature" : creature.name;
       mesh.vertices_in_world_m = in.vertices_m;
@@ -158,6 +177,8 @@ struct World {
                             ? Eigen::Vector3f(0.55f, 0.38f, 0.26f)
                             : Eigen::Vector3f(0.78f, 0.62f, 0.52f);
       scene.meshes.push_back(std::move(mesh));
+    }
+    if (creature_scene) {
       // The renderer lifts the centre by `lift` along the normal; the markers' positions are
       // centres (offset MarkerCentreOffset), so hand it the point `lift` below.
       const double lift = o.markers.kind == MarkerKind::kAprilTag ? o.markers.tag_lift_m
@@ -190,8 +211,18 @@ void BuildWorld(const SceneOptions& o, World* world) {
   w.options = &o;
   w.creature_scene = o.subject == SubjectKind::kCreature;
   if (w.creature_scene) {
-    w.creature = MakeSceneCreature(o);
-    const std::vector<creatures::Pose> poses = MakeScenePoses(w.creature, o);
+    std::vector<creatures::Pose> poses, rear_poses;
+    if (o.two_performers()) {
+      w.performers.push_back(MakeSceneCreature(o));
+      w.performers.push_back(MakeRearPerformer(o));
+      w.creature = JoinPerformers(w.performers[0], w.performers[1],
+                                  o.performers.follow_distance_m);
+      poses = MakeScenePoses(w.performers[0], o);
+      rear_poses = MakeRearPoses(w.performers[1], o);
+    } else {
+      w.creature = MakeSceneCreature(o);
+      poses = MakeScenePoses(w.creature, o);
+    }
     w.frames.resize(poses.size());
     {
       // Two threads pose the frames (PoseVertices is a pure function).
@@ -200,7 +231,13 @@ void BuildWorld(const SceneOptions& o, World* world) {
       for (int t = 0; t < nt; ++t) {
         threads.emplace_back([&, t] {
           for (std::size_t f = t; f < poses.size(); f += nt) {
-            w.frames[f] = creatures::PoseVertices(w.creature, poses[f]);
+            if (w.performers.empty()) {
+              w.frames[f] = creatures::PoseVertices(w.creature, poses[f]);
+            } else {
+              w.frames[f] = JoinPerformerVertices(
+                  creatures::PoseVertices(w.performers[0], poses[f]),
+                  creatures::PoseVertices(w.performers[1], rear_poses[f]));
+            }
           }
         });
       }
@@ -414,6 +451,13 @@ std::string Readme(const SceneOptions& o, const World& w, const CameraRig& rig,
   r << "\n\nContents: " << s.num_frames << " nominal frames, " << s.num_markers
     << (w.creature_scene ? " markers" : " board corners");
   if (w.creature_scene) r << ", mesh of " << s.num_vertices << " vertices";
+  if (!w.performers.empty()) {
+    r << " (two performers: vertices 0.." << w.performers[0].num_vertices() - 1
+      << " the front one, " << w.performers[0].num_vertices() << ".." << s.num_vertices - 1
+      << " the rear one, walking " << Shortest(o.performers.follow_distance_m)
+      << " m behind on the same path, " << Shortest(o.performers.phase_offset)
+      << " cycles out of step; markers front_* and rear_*)";
+  }
   for (const SynthCameraSummary& c : s.cameras) {
     r << "; " << c.name << ": " << c.frames_written << " frames written, " << c.frames_dropped
       << " dropped, " << Fmt("%.1f", c.mean_visible_points) << " visible points per frame";
@@ -440,14 +484,19 @@ CaptureVolume EstimateCaptureVolume(const SceneOptions& o) {
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
     Eigen::Vector3d hi = -lo;
     const double w = g.turn_rate_rad_per_s, speed = g.speed_mps;
+    // Two performers: the rear one walks the same path, RearTimeLag behind.
+    const int walkers = o.two_performers() ? 2 : 1;
+    const double lag = o.two_performers() ? RearTimeLag(o) : 0.0;
     for (int f = 0; f < o.frames; ++f) {
-      const double t = f / o.fps;
-      const Eigen::Vector3d p =
-          std::abs(w) < 1e-12
-              ? Eigen::Vector3d(0, 0, speed * t)
-              : Eigen::Vector3d(speed / w * (1 - std::cos(w * t)), 0, speed / w * std::sin(w * t));
-      lo = lo.cwiseMin(p + shift);
-      hi = hi.cwiseMax(p + shift);
+      for (int k = 0; k < walkers; ++k) {
+        const double t = f / o.fps - k * lag;
+        const Eigen::Vector3d p =
+            std::abs(w) < 1e-12 ? Eigen::Vector3d(0, 0, speed * t)
+                                : Eigen::Vector3d(speed / w * (1 - std::cos(w * t)), 0,
+                                                  speed / w * std::sin(w * t));
+        lo = lo.cwiseMin(p + shift);
+        hi = hi.cwiseMax(p + shift);
+      }
     }
     const bool quad = o.creature.kind != "biped";
     const double reach = quad ? 0.85 * o.creature.size_m : 0.4 * o.creature.size_m;
@@ -853,7 +902,8 @@ ScenePreview RenderScenePreview(const SceneOptions& o, int frame) {
     const Eigen::Vector3d lo = v.rowwise().minCoeff(), hi = v.rowwise().maxCoeff();
     const Eigen::Vector3d centre = 0.5 * (lo + hi);
     // The creature's left: the root's +x axis, levelled.
-    const creatures::Pose pose = ScenePoseAt(w.creature, o, t);
+    const creatures::Pose pose =
+        ScenePoseAt(w.performers.empty() ? w.creature : w.performers[0], o, t);
     Eigen::Vector3d side = pose.world_from_root.rotation * Eigen::Vector3d::UnitX();
     side.y() = 0.0;
     side = side.norm() > 1e-6 ? side.normalized() : Eigen::Vector3d::UnitX();

@@ -12,7 +12,8 @@
 //                           AprilTag's order, board corner ids; OpenCV pixels, centres at
 //                           integer coordinates)
 //   creature scenes:
-//     mesh/000001.obj ...   the true mesh sequence (frame f at time (f - 1) / fps)
+//     mesh/000001.obj ...   the true mesh sequence (frame f at time (f - 1) / fps); two
+//                           performers: both bodies in one mesh, the front one's vertices first
 //     markers.csv           true 3D marker centres per mesh frame (meshsteer CSV, metres)
 //     markers.yaml          name -> vertex (the transfer back end's `markers:` map) and, under
 //                           `tracking:`, name -> tag id or colour, vertex, offset
