@@ -148,6 +148,7 @@ struct TrackCommandOptions {
   double max_reprojection_error_px = 4.0;  // views beyond this are outliers
   int max_frames = 0;                // 0 = all
   int fill_gap_frames = 5;           // interpolate gaps up to this long (0 = none)
+  double smooth_hz = 0.0;            // > 0: zero-phase smoothing with this cutoff (0 = none)
   int threads = 2;                   // detection threads (cameras are split over them)
   std::string overlay_dir;           // also write per-camera overlay videos here
   bool force = false;

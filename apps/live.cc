@@ -415,7 +415,7 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
 
   LiveFill fill(model, 30);
   SynthesisState state;
-  std::vector<double> latency_ms, detect_ms, reconstruct_ms, synth_ms, spread_ms;
+  std::vector<double> latency_ms, marker_latency_ms, detect_ms, reconstruct_ms, synth_ms, spread_ms;
   std::int64_t sets = 0, meshes = 0, waiting_sets = 0, filled_values = 0, tracked_values = 0;
   std::int64_t skipped_sets = 0;
   Clock::time_point first_mesh, last_mesh, last_report = Clock::now();
@@ -443,6 +443,7 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
     const reconstruct::FrameTriangulation ft = fe.Reconstruct(per_camera, dt);
     const Clock::time_point t1 = Clock::now();
     reconstruct_ms.push_back(Ms(t1 - t0));
+    marker_latency_ms.push_back(Ms(t1 - arrival));
     ++sets;
     if (markers_format) recorded.push_back(ft.markers);
     Eigen::Matrix3Xd frame = Eigen::Matrix3Xd::Constant(3, num_model_markers, NAN);
@@ -479,6 +480,8 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
       << ",\"latency_ms\":{\"median\":" << JsonNumber(Percentile(latency_ms, 0.5))
       << ",\"p95\":" << JsonNumber(Percentile(latency_ms, 0.95))
       << ",\"max\":" << JsonNumber(Percentile(latency_ms, 1.0)) << "}"
+      << ",\"marker_latency_ms\":{\"median\":" << JsonNumber(Percentile(marker_latency_ms, 0.5))
+      << ",\"p95\":" << JsonNumber(Percentile(marker_latency_ms, 0.95)) << "}"
       << ",\"stage_median_ms\":{\"detect\":" << JsonNumber(Percentile(detect_ms, 0.5))
       << ",\"reconstruct\":" << JsonNumber(Percentile(reconstruct_ms, 0.5))
       << ",\"synthesis\":" << JsonNumber(Percentile(synth_ms, 0.5)) << "}"
@@ -627,6 +630,10 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
                 "latency frame arrival -> mesh: median %.1f ms, p95 %.1f ms, max %.1f ms\n",
                 Percentile(latency_ms, 0.5), Percentile(latency_ms, 0.95),
                 Percentile(latency_ms, 1.0));
+  out << line;
+  std::snprintf(line, sizeof(line),
+                "latency frame arrival -> 3D markers: median %.1f ms, p95 %.1f ms\n",
+                Percentile(marker_latency_ms, 0.5), Percentile(marker_latency_ms, 0.95));
   out << line;
   std::snprintf(line, sizeof(line),
                 "stages (median): detection %.1f ms per camera frame, triangulation %.2f ms, "

@@ -101,6 +101,8 @@ TEST_F(LiveCommandTest, TracksWhatTrackTracksAndMakesAMeshEveryFrame) {
                        Q(d / "trot" / "markers.yaml") + Cameras() + " --fill-gaps 0 -o " +
                        Q(d / "track.csv"));
   ASSERT_EQ(track.status, 0) << track.err;
+  // With --fill-gaps 0 every gap between tracked values is left missing, and track says so.
+  EXPECT_NE(track.out.find("left missing: "), std::string::npos) << track.out;
   const MarkerTrajectories a = ReadMarkers((d / "live.csv").string());
   const MarkerTrajectories b = ReadMarkers((d / "track.csv").string());
   ASSERT_EQ(a.num_frames(), kFrames);

@@ -37,8 +37,11 @@ try { THREE = await import('three'); } catch (e) {
 const info = await (await fetch('/mesh')).json();
 const n = info.vertices;
 const view = document.getElementById('view');
-const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-renderer.setPixelRatio(1);
+// ?scale=S renders at S x the page's pixels (default 1; software WebGL, as in headless Chromium
+// without a GPU, keeps up better at 0.5).
+const scale = Number(new URLSearchParams(location.search).get('scale') || 1);
+const renderer = new THREE.WebGLRenderer({ antialias: scale >= 1 });
+renderer.setPixelRatio(Math.min(2, Math.max(0.25, scale)) * (window.devicePixelRatio || 1));
 view.appendChild(renderer.domElement);
 const scene = new THREE.Scene();
 scene.background = new THREE.Color(0x30343a);

@@ -268,6 +268,11 @@ int main(int argc, char** argv) {
   track_cmd->add_option("--threads", track.threads, "detection threads")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));
+  track_cmd->add_option("--smooth", track.smooth_hz,
+                        "smooth the tracked segments, zero phase, with this cutoff in Hz (robust "
+                        "to outliers; 0 = off)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   track_cmd->add_option("--overlay", track.overlay_dir,
                         "also write per-camera overlay videos (DIR/<camera>_overlay.avi): "
                         "detections, ids and the reprojected 3D markers");

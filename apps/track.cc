@@ -29,6 +29,7 @@
 #include "transfer/mesh_io.h"
 #include "transfer/model.h"
 #include "vision/frontend/marker_frontend.h"
+#include "vision/reconstruct/marker_filter.h"
 #include "vision/overlay/overlay.h"
 #include "vision/reconstruct/tracking_spec.h"
 #include "vision/reconstruct/triangulate.h"
@@ -236,14 +237,31 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       if (frames[f].markers.valid[m]) trajectories.Set(f, m, frames[f].markers.positions_m.col(m));
   // Short gaps (both ends tracked, at most fill_gap_frames long) are interpolated linearly;
   // longer gaps stay missing.
+  // --smooth: the robust zero-phase smoother within tracked segments (before gap filling).
+  reconstruct::SmoothingResult smoothing;
+  if (options.smooth_hz > 0) {
+    reconstruct::SmootherOptions o;
+    o.cutoff_hz = options.smooth_hz;
+    smoothing = reconstruct::SmoothTrajectories(trajectories, o);
+    trajectories = smoothing.trajectories;
+  }
+  // Longer gaps (and missing values before the first or after the last tracked one) are left
+  // missing and reported.
   long filled = 0;
-  int filled_gaps = 0;
-  if (options.fill_gap_frames > 0) {
+  int filled_gaps = 0, long_gaps = 0;
+  struct Gap {
+    int marker = -1, first = 0, length = 0;
+  } longest;
+  {
     for (int m = 0; m < num_markers; ++m) {
       int last = -1;
       for (int f = 0; f < trajectories.num_frames(); ++f) {
         if (!trajectories.valid(f, m)) continue;
         const int gap = f - last - 1;
+        if (last >= 0 && gap > options.fill_gap_frames) {
+          ++long_gaps;
+          if (gap > longest.length) longest = Gap{m, last + 1, gap};
+        }
         if (last >= 0 && gap > 0 && gap <= options.fill_gap_frames) {
           const Eigen::Vector3d a = trajectories.position(last, m), b = trajectories.position(f, m);
           for (int g = last + 1; g < f; ++g) {
@@ -321,6 +339,15 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   if (filled > 0)
     out << "filled " << filled << " values in " << filled_gaps << " gaps of at most "
         << options.fill_gap_frames << " frames by linear interpolation (--fill-gaps)\n";
+  if (options.smooth_hz > 0)
+    out << "smoothed " << smoothing.num_segments << " tracked segments (cutoff "
+        << options.smooth_hz << " Hz, zero phase); " << smoothing.num_outliers
+        << " values more than 2 cm off the smooth curve were replaced by it\n";
+  if (long_gaps > 0)
+    out << "left missing: " << long_gaps << " gaps longer than " << options.fill_gap_frames
+        << " frames between tracked values (longest: " << spec.markers[longest.marker].name
+        << ", frames " << longest.first + 1 << "-" << longest.first + longest.length << ", "
+        << longest.length << " frames)\n";
   out << "wrote " << options.output << ": " << frames.size() << " frames, " << num_markers
       << " markers, " << trajectories.CountValid() << " values\n";
   if (overlay_writer) {

@@ -199,6 +199,33 @@ TEST_F(TrackCommandTest, OverlayVideosHaveEveryFrameOfEveryCamera) {
   EXPECT_NE(r.out.find("overlay"), std::string::npos) << r.out;
 }
 
+// --smooth: the tracked values stay where they were tracked (no value is invented, none lost)
+// and the report says what was smoothed.
+TEST_F(TrackCommandTest, SmoothingKeepsTheTrackedValuesAndSaysSo) {
+  const fs::path plain = dir_->path() / "plain.csv", smooth = dir_->path() / "smooth.csv";
+  const std::string cameras = Cameras({"cam0", "cam1", "cam2"}, Arc());
+  RunResult r = RunMeshsteer(dir_->path(), Track(Arc() / "rig.yaml", cameras, plain, Arc()) +
+                                               " --fill-gaps 0");
+  ASSERT_EQ(r.status, 0) << r.err;
+  r = RunMeshsteer(dir_->path(), Track(Arc() / "rig.yaml", cameras, smooth, Arc()) +
+                                     " --fill-gaps 0 --smooth 10");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("smoothed "), std::string::npos) << r.out;
+  const MarkerTrajectories a = ReadMarkers(plain.string()), b = ReadMarkers(smooth.string());
+  ASSERT_EQ(a.num_frames(), b.num_frames());
+  for (int f = 0; f < a.num_frames(); ++f)
+    for (int m = 0; m < a.num_markers(); ++m) {
+      ASSERT_EQ(a.valid(f, m), b.valid(f, m));
+      if (a.valid(f, m)) {
+        EXPECT_LT((a.position(f, m) - b.position(f, m)).norm(), 0.05);
+      }
+    }
+  r = RunMeshsteer(dir_->path(), Track(Arc() / "rig.yaml", cameras, smooth, Arc()) +
+                                     " --force --smooth 20");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("half the frame rate"), std::string::npos) << r.err;
+}
+
 // The preset as it is. Measured: 3 marker-frames visible to 2+ cameras (spread_07), none
 // detected in two cameras, so nothing is tracked, and nothing is invented.
 TEST_F(TrackCommandTest, PresetRigTracksOnlyWhatTwoCamerasDetect) {
