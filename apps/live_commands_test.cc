@@ -22,6 +22,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/formats/marker_io.h"
+#include "apps/apps_test_util.h"
 #include "tests/testing/testing.h"
 
 namespace meshsteer {
@@ -29,11 +30,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
-
-testing::ProgramResult Meshsteer(const fs::path& dir, const std::string& args) {
-  return testing::RunProgram(dir, std::string("'") + MESHSTEER_BINARY + "' " + args);
-}
+using apps_testing::Meshsteer;
+using apps_testing::Q;
 
 std::string ReadText(const fs::path& path) {
   std::ifstream in(path);
@@ -49,13 +47,9 @@ class LiveCommandTest : public ::testing::Test {
     dir_ = new testing::TempDir();
     const fs::path d = dir_->path();
     auto synth = [&](const std::string& name, const std::string& yaml) {
-      std::ofstream(d / (name + ".yaml")) << yaml;
-      const testing::ProgramResult r =
-          Meshsteer(d, "synth --scene " + Q(d / (name + ".yaml")) + " -o " + Q(d / name));
-      ASSERT_EQ(r.status, 0) << name << ": " << r.err;
+      apps_testing::Synth(d, name, yaml);
     };
-    synth("gallop", "preset: horse-gallop-mesh\nframes: 60\n");
-    synth("gallop24", "preset: horse-gallop-mesh\nframes: 48\nfps: 24\n");
+    apps_testing::TrainGallopModel(d, Model());
     // Cameras on a 90 degree arc at 4 m (the preset's ring at 5.5 m shows most cards to one
     // camera only).
     const std::string arc =
@@ -63,11 +57,6 @@ class LiveCommandTest : public ::testing::Test {
         "output:\n  truth2d: false\n";
     synth("trot", "preset: horse-trot-3cam\nframes: " + std::to_string(kFrames) + "\n" + arc);
     synth("short", "preset: horse-trot-3cam\nframes: 10\n" + arc);
-    const testing::ProgramResult r =
-        Meshsteer(d, "train --mesh " + Q(d / "gallop" / "mesh") + " --markers " +
-                         Q(d / "gallop24" / "markers.csv") + " --spec " +
-                         Q(d / "gallop" / "marker_spec.yaml") + " -o " + Q(Model()));
-    ASSERT_EQ(r.status, 0) << r.err;
   }
   static void TearDownTestSuite() {
     delete dir_;

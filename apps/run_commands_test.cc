@@ -10,6 +10,7 @@
 #include <fstream>
 #include <regex>
 
+#include "apps/apps_test_util.h"
 #include "tests/testing/testing.h"
 
 namespace meshsteer {
@@ -17,11 +18,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
-
-testing::ProgramResult Meshsteer(const fs::path& dir, const std::string& args) {
-  return testing::RunProgram(dir, std::string("'") + MESHSTEER_BINARY + "' " + args);
-}
+using apps_testing::Meshsteer;
+using apps_testing::Q;
 
 class RunCommandTest : public ::testing::Test {
  protected:
@@ -29,22 +27,13 @@ class RunCommandTest : public ::testing::Test {
     dir_ = new testing::TempDir();
     const fs::path d = dir_->path();
     auto synth = [&](const std::string& name, const std::string& yaml) {
-      std::ofstream(d / (name + ".yaml")) << yaml;
-      const testing::ProgramResult r =
-          Meshsteer(d, "synth --scene " + Q(d / (name + ".yaml")) + " -o " + Q(d / name));
-      ASSERT_EQ(r.status, 0) << name << ": " << r.err;
+      apps_testing::Synth(d, name, yaml);
     };
-    synth("gallop", "preset: horse-gallop-mesh\nframes: 60\n");
-    synth("gallop24", "preset: horse-gallop-mesh\nframes: 48\nfps: 24\n");
+    apps_testing::TrainGallopModel(d, Model());
     // A larger grid than the preset's, so that cameras 120 deg apart see it at once (as the demo).
     synth("calib", "preset: calib-aprilgrid-3cam\nframes: 360\nboard:\n  cols: 5\n  rows: 5\n"
                    "  square_m: 0.16\n  range_m: [2.0, 0.5, 2.0]\noutput:\n  truth2d: false\n");
     synth("trot", "preset: horse-trot-3cam-colour\nframes: 60\noutput:\n  truth2d: false\n");
-    const testing::ProgramResult r =
-        Meshsteer(d, "train --mesh " + Q(d / "gallop" / "mesh") + " --markers " +
-                         Q(d / "gallop24" / "markers.csv") + " --spec " +
-                         Q(d / "gallop" / "marker_spec.yaml") + " -o " + Q(Model()));
-    ASSERT_EQ(r.status, 0) << r.err;
   }
   static void TearDownTestSuite() {
     delete dir_;

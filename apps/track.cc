@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <thread>
 
 #include "apps/command_util.h"
@@ -62,6 +63,25 @@ void ProcessCamera(int c, CameraStream* s, frontend::MarkerFrontEnd* fe) {
     return;
   }
   fe->Detect(c, s->frame.view(), s->frame.index, s->frame.timestamp_s);
+}
+
+// fn(camera, thread) for every camera, the cameras split over `threads` threads (the calling
+// one included); the first exception of any thread is rethrown after all have finished.
+void ForEachCamera(int threads, int num_cameras, const std::function<void(int, int)>& fn) {
+  std::vector<std::exception_ptr> errors(threads);
+  auto work = [&](int t) {
+    try {
+      for (int c = t; c < num_cameras; c += threads) fn(c, t);
+    } catch (...) {
+      errors[t] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (std::thread& th : pool) th.join();
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
 }
 
 // --overlay: this frame of camera c with its detections and the reprojected 3D markers.
@@ -176,40 +196,16 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
     const int threads = std::min(options.threads, num_cameras);
     for (std::int64_t f = 0; options.max_frames == 0 || f < options.max_frames; ++f) {
       // Cameras are split over the threads; each stream is touched by one thread only.
-      std::vector<std::exception_ptr> errors(threads);
-      auto work = [&](int t) {
-        try {
-          for (int c = t; c < num_cameras; c += threads) ProcessCamera(c, &streams[c], &*fe);
-        } catch (...) {
-          errors[t] = std::current_exception();
-        }
-      };
-      std::vector<std::thread> pool;
-      for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
-      work(0);
-      for (std::thread& th : pool) th.join();
-      for (const std::exception_ptr& e : errors)
-        if (e) std::rethrow_exception(e);
+      ForEachCamera(threads, num_cameras, [&](int c, int) { ProcessCamera(c, &streams[c], &*fe); });
       if (std::none_of(streams.begin(), streams.end(),
                        [](const CameraStream& s) { return s.alive; }))
         break;  // every source has ended
       reconstruct::FrameTriangulation ft = fe->Reconstruct(1.0 / rate_hz);
       if (overlay_writer) {
         std::vector<std::vector<std::string>> problems(threads);
-        auto draw = [&](int t) {
-          try {
-            for (int c = t; c < num_cameras; c += threads)
-              WriteOverlay(c, streams[c], *fe, ft.markers, names, &*overlay_writer, &problems[t]);
-          } catch (...) {
-            errors[t] = std::current_exception();
-          }
-        };
-        std::vector<std::thread> drawers;
-        for (int t = 1; t < threads; ++t) drawers.emplace_back(draw, t);
-        draw(0);
-        for (std::thread& th : drawers) th.join();
-        for (const std::exception_ptr& e : errors)
-          if (e) std::rethrow_exception(e);
+        ForEachCamera(threads, num_cameras, [&](int c, int t) {
+          WriteOverlay(c, streams[c], *fe, ft.markers, names, &*overlay_writer, &problems[t]);
+        });
         for (const auto& p : problems)
           for (const std::string& why : p)
             if (overlay_problems.size() < 5) overlay_problems.push_back(why);

@@ -67,6 +67,23 @@ class Camera {
     out[1] = y * radial + params[6] * (r2 + T(2) * y * y) + T(2) * params[7] * x * y;
   }
 
+  // Reprojection residual (pixels) of a point in camera coordinates against an observed pixel,
+  // templated for automatic differentiation (Ceres cost functors). False for a point not in
+  // front of the camera (the solver then rejects the step).
+  template <typename T>
+  static bool PixelResidual(const Params& params, const Eigen::Matrix<T, 3, 1>& x_in_cam,
+                            const Eigen::Vector2d& observed_px, T* residual) {
+    if (!(x_in_cam[2] > T(1e-9))) return false;
+    const T xy[2] = {x_in_cam[0] / x_in_cam[2], x_in_cam[1] / x_in_cam[2]};
+    T p[kNumParams];
+    for (int i = 0; i < kNumParams; ++i) p[i] = T(params[i]);
+    T d[2];
+    Distort(p, xy, d);
+    residual[0] = p[0] * d[0] + p[2] - T(observed_px[0]);
+    residual[1] = p[1] * d[1] + p[3] - T(observed_px[1]);
+    return true;
+  }
+
  private:
   int width_px_ = 0;
   int height_px_ = 0;

@@ -71,15 +71,7 @@ struct ObservationModel {
       }
     }
     const Eigen::Matrix<T, 3, 1> x_in_cam = rotation * x + translation;
-    if (!(x_in_cam[2] > T(1e-9))) return false;
-    const T xy[2] = {x_in_cam[0] / x_in_cam[2], x_in_cam[1] / x_in_cam[2]};
-    T pp[Camera::kNumParams];
-    for (int i = 0; i < Camera::kNumParams; ++i) pp[i] = T(params[i]);
-    T d[2];
-    Camera::Distort(pp, xy, d);
-    residual[0] = pp[0] * d[0] + pp[2] - T(observed_px[0]);
-    residual[1] = pp[1] * d[1] + pp[3] - T(observed_px[1]);
-    return true;
+    return Camera::PixelResidual(params, x_in_cam, observed_px, residual);
   }
 };
 

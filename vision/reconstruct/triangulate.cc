@@ -31,15 +31,7 @@ struct ReprojectionCost {
   bool operator()(const T* point, T* residual) const {
     const Eigen::Map<const Eigen::Matrix<T, 3, 1>> x_in_world(point);
     const Eigen::Matrix<T, 3, 1> x_in_cam = rotation.cast<T>() * x_in_world + translation.cast<T>();
-    if (!(x_in_cam[2] > T(1e-9))) return false;  // behind the camera: reject the step
-    const T xy[2] = {x_in_cam[0] / x_in_cam[2], x_in_cam[1] / x_in_cam[2]};
-    T p[Camera::kNumParams];
-    for (int i = 0; i < Camera::kNumParams; ++i) p[i] = T(params[i]);
-    T d[2];
-    Camera::Distort(p, xy, d);
-    residual[0] = p[0] * d[0] + p[2] - T(observed[0]);
-    residual[1] = p[1] * d[1] + p[3] - T(observed[1]);
-    return true;
+    return Camera::PixelResidual(params, x_in_cam, observed, residual);  // false: behind
   }
 
   Eigen::Matrix3d rotation;
