@@ -33,12 +33,7 @@ namespace fs = std::filesystem;
 using apps_testing::Meshsteer;
 using apps_testing::Q;
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string ReadText(const fs::path& path) { return testing::ReadTextFile(path); }
 
 class LiveCommandTest : public ::testing::Test {
  protected:

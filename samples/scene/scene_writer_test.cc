@@ -69,20 +69,9 @@ std::vector<TruthRow> ReadTruth(const fs::path& path) {
   return rows;
 }
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// Relative path -> bytes of every file under `root`.
+std::string ReadText(const fs::path& path) { return meshsteer::testing::ReadTextFile(path); }
 std::map<std::string, std::string> Snapshot(const fs::path& root) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(root)) {
-    if (e.is_regular_file()) files[fs::relative(e.path(), root).string()] = ReadText(e.path());
-  }
-  return files;
+  return meshsteer::testing::SnapshotFolder(root);
 }
 
 class SceneWriterTest : public ::testing::Test {

@@ -31,19 +31,9 @@ SceneOptions SmallTake() {
   return o;
 }
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
+std::string ReadText(const fs::path& path) { return meshsteer::testing::ReadTextFile(path); }
 std::map<std::string, std::string> Snapshot(const fs::path& root) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(root)) {
-    if (e.is_regular_file()) files[fs::relative(e.path(), root).string()] = ReadText(e.path());
-  }
-  return files;
+  return meshsteer::testing::SnapshotFolder(root);
 }
 
 class TwoPerformersTest : public ::testing::Test {

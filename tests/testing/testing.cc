@@ -101,6 +101,14 @@ std::string ReadTextFile(const std::filesystem::path& path) {
   return std::string((std::istreambuf_iterator<char>(in)), {});
 }
 
+std::map<std::string, std::string> SnapshotFolder(const std::filesystem::path& root) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(root))
+    if (e.is_regular_file())
+      files[std::filesystem::relative(e.path(), root).string()] = ReadTextFile(e.path());
+  return files;
+}
+
 int CountLines(const std::string& text) {
   int n = 0;
   for (char c : text) n += c == '\n';

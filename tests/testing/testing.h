@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,8 @@ ProgramResult RunProgram(const std::filesystem::path& dir, const std::string& co
 std::string ReadTextFile(const std::filesystem::path& path);
 // Number of newline characters.
 int CountLines(const std::string& text);
+// Relative path -> bytes of every file under `root` (for byte-identical output checks).
+std::map<std::string, std::string> SnapshotFolder(const std::filesystem::path& root);
 
 std::vector<std::uint8_t> ReadFileBytes(const std::filesystem::path& path);
 void WriteFileBytes(const std::filesystem::path& path, const std::vector<std::uint8_t>& bytes);
