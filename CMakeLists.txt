@@ -14,6 +14,14 @@ option(MESHSTEER_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(MESHSTEER_BUILD_BENCHMARKS "Build Google Benchmark programs" ON)
 option(MESHSTEER_WERROR "Treat compiler warnings as errors (CI)" OFF)
 set(MESHSTEER_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+if(MESHSTEER_SANITIZE MATCHES "address")
+  # Eigen stops trusting glibc's 16-byte malloc alignment under ASan and then frees with its
+  # hand-made aligned free, while Debian's uninstrumented static Ceres (and any inline Eigen
+  # allocator the linker takes from it) allocates with plain malloc: a heap-buffer-overflow or
+  # bad-free when one side allocates and the other frees. ASan's malloc is 16-byte aligned on
+  # x86_64 too, so every translation unit keeps glibc's rule, as Ceres does.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
 set(MESHSTEER_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data"
     CACHE PATH "Folder of real third-party data (optional; tests skip without it)")
 
