@@ -418,7 +418,7 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
   std::vector<double> latency_ms, marker_latency_ms, detect_ms, reconstruct_ms, synth_ms, spread_ms;
   std::int64_t sets = 0, meshes = 0, waiting_sets = 0, filled_values = 0, tracked_values = 0;
   std::int64_t skipped_sets = 0;
-  Clock::time_point first_mesh, last_mesh, last_report = Clock::now();
+  Clock::time_point first_mesh, last_mesh, last_report = Clock::now(), last_stats;
   std::string waiting_for;
   double last_timestamp = NAN;
   std::string stop_reason = "the sources ended";
@@ -570,7 +570,11 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
       finished = true;
       stop_reason = "--seconds " + JsonNumber(options.seconds);
     }
-    if (view) view->PublishStats(stats_json());
+    // The figures sort every latency so far: published twice a second, not once a frame.
+    if (view && Clock::now() - last_stats > std::chrono::milliseconds(500)) {
+      last_stats = Clock::now();
+      view->PublishStats(stats_json());
+    }
     if (Clock::now() - last_report > std::chrono::seconds(5)) {
       last_report = Clock::now();
       const std::size_t recent = std::min<std::size_t>(latency_ms.size(), 150);
