@@ -183,7 +183,7 @@ TEST_F(LiveCommandTest, ThePageInHeadlessChromiumShowsTheMeshMoving) {
   EXPECT_GT(std::stoi(m[4].str()), std::stoi(m[2].str()));
   EXPECT_NE(m[5].str().find("latency frame"), std::string::npos) << m[5].str();
   EXPECT_EQ(std::stoi(m[6].str()), 3);
-  EXPECT_EQ(std::stoi(m[7].str()), 3);
+  EXPECT_EQ(std::stoi(m[7].str()), 3) << "camera images that reached the page: " << page.out;
   // The mesh is drawn (skin-coloured pixels in the view) and it moved between the screenshots.
   const ViewPixels v = CompareViews(d / "live_1.png", d / "live_2.png");
   std::printf("view: %.1f %% of the pixels changed; skin %.1f %% / %.1f %%\n", 100 * v.changed,

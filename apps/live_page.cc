@@ -77,7 +77,8 @@ info.cameras.forEach((name, c) => {
   const cap = document.createElement('figcaption'); cap.textContent = name;
   fig.appendChild(img); fig.appendChild(cap); document.getElementById('cams').appendChild(fig);
   const reload = () => { img.src = '/camera/' + c + '.jpg?t=' + Date.now(); };
-  img.onload = () => setTimeout(reload, 200);
+  img.dataset.loads = 0;
+  img.onload = () => { img.dataset.loads = Number(img.dataset.loads) + 1; setTimeout(reload, 200); };
   img.onerror = () => setTimeout(reload, 500);
   reload();
 });

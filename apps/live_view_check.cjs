@@ -25,7 +25,9 @@ const { chromium } = require(path.join(modules, 'playwright-core'));
       const s = document.getElementById('status');
       const imgs = [...document.querySelectorAll('#cams img')];
       return { frame: Number(s.dataset.frame), shown: Number(s.dataset.shown), text: s.textContent,
-               cameras: imgs.length, camera_images: imgs.filter(i => i.naturalWidth > 0).length };
+               cameras: imgs.length,
+               // Images that arrived at least once (a refresh in flight may blank one for a moment).
+               camera_images: imgs.filter(i => Number(i.dataset.loads) > 0).length };
     });
     await page.waitForFunction(
         () => Number(document.getElementById('status').dataset.shown) >= 3, null, { timeout: 60000 });
@@ -34,10 +36,10 @@ const { chromium } = require(path.join(modules, 'playwright-core'));
     await page.waitForFunction(
         f => Number(document.getElementById('status').dataset.frame) >= f + 15, result.first.frame,
         { timeout: 60000 });
-    // Camera images refresh every 200 ms once loaded.
+    // Camera images refresh every 200 ms once loaded; wait until each camera's has arrived.
     await page.waitForFunction(
-        () => [...document.querySelectorAll('#cams img')].every(i => i.naturalWidth > 0), null,
-        { timeout: 20000 }).catch(() => {});
+        () => [...document.querySelectorAll('#cams img')].every(i => Number(i.dataset.loads) > 0),
+        null, { timeout: 30000 }).catch(e => { result.camera_wait = String(e); });
     result.second = await state();
     await page.screenshot({ path: path.join(outDir, 'live_2.png') });
   } catch (e) {
