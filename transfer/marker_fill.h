@@ -6,6 +6,7 @@
 #ifndef MESHSTEER_TRANSFER_MARKER_FILL_H_
 #define MESHSTEER_TRANSFER_MARKER_FILL_H_
 
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -33,6 +34,15 @@ std::vector<Eigen::Matrix3Xd> FillMissingMarkers(const MarkerTrajectories& marke
                                                  const Eigen::Matrix3Xd& layout,
                                                  const MarkerFillOptions& options,
                                                  MarkerFillReport* report);
+
+// Frame `frame` of FillMissingMarkers (the same values and checks), for a caller that needs one
+// frame of a window (live: the newest) without filling the others.
+Eigen::Matrix3Xd FillMissingMarkersInFrame(const MarkerTrajectories& markers,
+                                           const std::vector<int>& columns,
+                                           const std::vector<std::string>& names,
+                                           const Eigen::Matrix3Xd& layout,
+                                           const MarkerFillOptions& options, int frame,
+                                           MarkerFillReport* report);
 
 }  // namespace meshsteer
 

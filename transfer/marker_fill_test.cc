@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include "tests/testing/testing.h"
 
@@ -90,6 +91,43 @@ TEST(MarkerFill, MarkerNeverSeenIsAClearError) {
       [&] { FillMissingMarkers(seen, kColumns, kNames, s.layout, MarkerFillOptions(), nullptr); });
   EXPECT_NE(message.find("marker 'q'"), std::string::npos) << message;
   EXPECT_NE(message.find("no valid value in any frame"), std::string::npos) << message;
+}
+
+// One frame at a time (live fills only the newest frame of its window) gives exactly the values
+// and counts of filling the whole sequence, on noisy markers with random gaps.
+TEST(MarkerFill, OneFrameEqualsTheWholeSequenceFill) {
+  Scene s;
+  MarkerTrajectories seen = s.truth;
+  std::mt19937 rng(testing::TestSeed());
+  std::normal_distribution<double> noise(0.0, 0.002);
+  std::bernoulli_distribution hidden(0.3);
+  for (int f = 0; f < 40; ++f)
+    for (int k = 0; k < 8; ++k) {
+      if (f > 0 && hidden(rng)) {
+        seen.SetMissing(f, k);
+      } else {
+        seen.Set(f, k, s.truth.position(f, k) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+      }
+    }
+  MarkerFillReport all;
+  const std::vector<Eigen::Matrix3Xd> filled =
+      FillMissingMarkers(seen, kColumns, kNames, s.layout, MarkerFillOptions(), &all);
+  long moved = 0, held = 0;
+  std::vector<int> frames;
+  for (int f = 0; f < 40; ++f) {
+    MarkerFillReport one;
+    const Eigen::Matrix3Xd frame =
+        FillMissingMarkersInFrame(seen, kColumns, kNames, s.layout, MarkerFillOptions(), f, &one);
+    EXPECT_EQ((frame - filled[f]).norm(), 0.0) << "frame " << f;
+    moved += one.moved;
+    held += one.held;
+    frames.insert(frames.end(), one.frames.begin(), one.frames.end());
+  }
+  std::printf("%ld moved, %ld held over 40 frames\n", all.moved, all.held);
+  EXPECT_GT(all.moved, 40);
+  EXPECT_EQ(moved, all.moved);
+  EXPECT_EQ(held, all.held);
+  EXPECT_EQ(frames, all.frames);
 }
 
 }  // namespace
