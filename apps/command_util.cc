@@ -1,11 +1,15 @@
 #include "apps/command_util.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <optional>
 #include <set>
 
+#include "core/camera_rig.h"
 #include "core/error.h"
+#include "vision/capture/frame_source.h"
+#include "vision/capture/v4l2_frame_source.h"
 #include "transfer/mesh_io.h"
 
 namespace meshsteer {
@@ -127,6 +131,60 @@ void CheckModelAgainstSpec(const Model& model, const std::string& model_path,
                     "the model was trained with another marker spec: " + std::to_string(count) +
                         " of its " + std::to_string(model.spec.names.size()) + " markers (" +
                         missing + (count > 6 ? ", ..." : "") + ") are not tracked by " + spec_path);
+}
+
+std::string RigNames(const CameraRig& rig) {
+  std::string s;
+  for (const RigCamera& c : rig.cameras) s += (s.empty() ? "" : " ") + c.name;
+  return s;
+}
+
+void CheckCamerasMatchRig(const CameraRig& rig, const std::string& rig_path,
+                          const std::vector<std::string>& cameras) {
+  const int n = static_cast<int>(cameras.size());
+  if (rig.num_cameras() != n)
+    ThrowInputError(rig_path, "",
+                    "the rig has " + std::to_string(rig.num_cameras()) + " cameras (" +
+                        RigNames(rig) + ") but " + std::to_string(n) +
+                        " were given with --camera; give one video or device per rig camera, in "
+                        "the rig's order");
+  for (int c = 0; c < n; ++c) {
+    const std::string stem = std::filesystem::path(cameras[c]).stem().string();
+    const std::optional<CameraId> named = rig.FindCamera(stem);
+    if (named && named->value != c)
+      ThrowInputError(cameras[c], "",
+                      "this is --camera number " + std::to_string(c + 1) +
+                          ", where the rig has camera '" + rig.cameras[c].name +
+                          "', but its name is that of the rig's camera number " +
+                          std::to_string(named->value + 1) +
+                          "; give the videos in the rig's order (" + RigNames(rig) + ")");
+  }
+}
+
+void CheckOneTake(const std::vector<std::string>& paths,
+                  const std::vector<const capture::FrameSource*>& sources) {
+  MESHSTEER_CHECK(paths.size() == sources.size());
+  int first = -1;
+  for (std::size_t c = 0; c < sources.size(); ++c) {
+    if (capture::IsV4l2DevicePath(paths[c])) continue;
+    if (first < 0) {
+      first = static_cast<int>(c);
+      continue;
+    }
+    const capture::FrameSource &a = *sources[first], &b = *sources[c];
+    if (a.rate_hz() > 0 && b.rate_hz() > 0 &&
+        std::fabs(b.rate_hz() - a.rate_hz()) > 1e-3 * a.rate_hz())
+      ThrowInputError(paths[c], "",
+                      "its frame rate is " + std::to_string(b.rate_hz()) + " Hz but " +
+                          paths[first] + " runs at " + std::to_string(a.rate_hz()) +
+                          " Hz: the videos must be of one take, recorded at one rate");
+    if (a.frame_count() > 0 && b.frame_count() > 0 && b.frame_count() != a.frame_count())
+      ThrowInputError(paths[c], "",
+                      "it has " + std::to_string(b.frame_count()) + " frames but " +
+                          paths[first] + " has " + std::to_string(a.frame_count()) +
+                          ": the videos must be of one take, covering the same frames (trim "
+                          "them to one length)");
+  }
 }
 
 }  // namespace meshsteer

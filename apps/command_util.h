@@ -3,6 +3,7 @@
 #define MESHSTEER_APPS_COMMAND_UTIL_H_
 
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/LU>
@@ -13,6 +14,11 @@
 #include "vision/reconstruct/tracking_spec.h"
 
 namespace meshsteer {
+
+struct CameraRig;
+namespace capture {
+class FrameSource;
+}
 
 // InputError "output exists (use --force to replace it)" unless `force` or `path` is absent.
 void RefuseToOverwrite(const std::string& path, bool force);
@@ -45,6 +51,20 @@ Eigen::Matrix3Xd ReferenceLayout(const std::string& path, const reconstruct::Tra
 // with another marker spec is refused, naming the missing markers).
 void CheckModelAgainstSpec(const Model& model, const std::string& model_path,
                            const reconstruct::TrackingSpec& spec, const std::string& spec_path);
+
+// The rig's camera names, space-separated ("cam0 cam1 cam2").
+std::string RigNames(const CameraRig& rig);
+
+// InputError unless the --camera sources fit the rig (track, run, live): one per rig camera, and
+// none named after another rig camera than its own (cam1.avi given as the rig's first camera).
+void CheckCamerasMatchRig(const CameraRig& rig, const std::string& rig_path,
+                          const std::vector<std::string>& cameras);
+
+// InputError unless the take's video files (sources[c] opened from paths[c]) are of one take:
+// one frame rate and one length. V4L2 devices, and rates or lengths a file does not know, are
+// not compared.
+void CheckOneTake(const std::vector<std::string>& paths,
+                  const std::vector<const capture::FrameSource*>& sources);
 
 }  // namespace meshsteer
 

@@ -143,8 +143,8 @@ std::vector<std::uint8_t> CameraJpeg(const capture::Frame& frame, const FrameObs
 }
 
 // Hidden markers for synthesis, causally: the last `window` frames (model marker order, mesh
-// space) go through FillMissingMarkers, whose nearest seen frame is then always in the past; a
-// marker not seen in the window is held at its last value.
+// space) go through FillMissingMarkersInFrame for the newest, whose nearest seen frame is then
+// always in the past; a marker not seen in the window is held at its last value.
 class LiveFill {
  public:
   LiveFill(const Model& model, int window) : window_(window) {
@@ -191,9 +191,8 @@ class LiveFill {
       if (!seen) w.Set(0, k, last_.col(k));  // held
     }
     MarkerFillReport report;
-    const std::vector<Eigen::Matrix3Xd> filled_frames =
-        FillMissingMarkers(w, columns_, names_, layout_, MarkerFillOptions(), &report);
-    *out = filled_frames.back();
+    *out = FillMissingMarkersInFrame(w, columns_, names_, layout_, MarkerFillOptions(),
+                                     w.num_frames() - 1, &report);
     *filled = 0;
     for (int k = 0; k < m; ++k) *filled += valid[k] ? 0 : 1;
     return true;
@@ -319,15 +318,11 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
   const reconstruct::TrackingSpec spec = reconstruct::ReadTrackingSpec(options.markers);
   const Model model = LoadModel(options.model);
   CheckModelAgainstSpec(model, options.model, spec, options.markers);
+  CheckCamerasMatchRig(rig, options.rig, options.cameras);
   const int num_cameras = static_cast<int>(options.cameras.size());
-  if (rig.num_cameras() != num_cameras)
-    ThrowInputError(options.rig, "",
-                    "the rig has " + std::to_string(rig.num_cameras()) + " cameras but " +
-                        std::to_string(num_cameras) +
-                        " were given with --camera; give one per rig camera, in the rig's order");
   const Eigen::Matrix3d axes = ParseMarkerAxes(options.marker_axes, "--marker-axes");
 
-  // Sources: sizes must match the rig; files must agree in rate (and length, unless looped).
+  // Sources: sizes must match the rig; files must be of one take (rate and length).
   std::vector<CameraThread> cams(num_cameras);
   for (int c = 0; c < num_cameras; ++c) {
     CameraThread& cam = cams[c];
@@ -339,18 +334,11 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
         !why.empty())
       ThrowInputError(cam.path, "", why);
     cam.rate_hz = cam.source->rate_hz() > 0 ? cam.source->rate_hz() : 30.0;
-    if (c > 0 && !cam.device && !cams[0].device) {
-      if (std::abs(cam.rate_hz - cams[0].rate_hz) > 1e-3 * cams[0].rate_hz)
-        ThrowInputError(cam.path, "",
-                        "its frame rate (" + std::to_string(cam.rate_hz) + " Hz) is not that of " +
-                            cams[0].path + " (" + std::to_string(cams[0].rate_hz) +
-                            " Hz): the videos must be of one take");
-      if (cam.source->frame_count() != cams[0].source->frame_count())
-        ThrowInputError(cam.path, "",
-                        "it has " + std::to_string(cam.source->frame_count()) + " frames but " +
-                            cams[0].path + " has " + std::to_string(cams[0].source->frame_count()) +
-                            ": the videos must be of one take");
-    }
+  }
+  {
+    std::vector<const capture::FrameSource*> sources;
+    for (const CameraThread& cam : cams) sources.push_back(cam.source.get());
+    CheckOneTake(options.cameras, sources);
   }
   const double rate_hz = cams[0].rate_hz;
 

@@ -65,23 +65,13 @@ std::string Stage(std::ostream& out, const std::string& title, const Options& op
 // The take's videos: same number as the rig's cameras (checked by track), same rate and length.
 void CheckTakeVideos(const std::vector<std::string>& videos, std::ostream& out) {
   std::vector<std::unique_ptr<capture::FrameSource>> sources;
-  for (const std::string& v : videos) sources.push_back(capture::OpenFrameSource(v));
-  const capture::FrameSource& first = *sources[0];
-  for (std::size_t c = 1; c < sources.size(); ++c) {
-    const capture::FrameSource& s = *sources[c];
-    if (first.rate_hz() > 0 && s.rate_hz() > 0 &&
-        std::fabs(s.rate_hz() - first.rate_hz()) > 1e-3 * first.rate_hz())
-      ThrowInputError(videos[c], "",
-                      "its frame rate is " + std::to_string(s.rate_hz()) + " Hz but " + videos[0] +
-                          " runs at " + std::to_string(first.rate_hz()) +
-                          " Hz: the take's videos must be recorded at one rate");
-    if (first.frame_count() > 0 && s.frame_count() > 0 && s.frame_count() != first.frame_count())
-      ThrowInputError(videos[c], "",
-                      "it has " + std::to_string(s.frame_count()) + " frames but " + videos[0] +
-                          " has " + std::to_string(first.frame_count()) +
-                          ": the take's videos must cover the same frames (trim them to one "
-                          "length, or give --max-frames)");
+  std::vector<const capture::FrameSource*> views;
+  for (const std::string& v : videos) {
+    sources.push_back(capture::OpenFrameSource(v));
+    views.push_back(sources.back().get());
   }
+  CheckOneTake(videos, views);
+  const capture::FrameSource& first = *sources[0];
   out << "take: " << videos.size() << " videos of " << first.width() << "x" << first.height()
       << ", " << first.frame_count() << " frames at " << first.rate_hz() << " Hz\n";
 }

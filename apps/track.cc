@@ -40,12 +40,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string RigNames(const CameraRig& rig) {
-  std::string s;
-  for (const RigCamera& c : rig.cameras) s += (s.empty() ? "" : " ") + c.name;
-  return s;
-}
-
 // Per camera: its source and its current frame (detection and its counts are the front end's).
 struct CameraStream {
   std::unique_ptr<capture::FrameSource> source;
@@ -125,24 +119,8 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
 
   const CameraRig rig = ReadRig(options.rig);
   const reconstruct::TrackingSpec spec = reconstruct::ReadTrackingSpec(options.markers);
+  CheckCamerasMatchRig(rig, options.rig, options.cameras);
   const int num_cameras = static_cast<int>(options.cameras.size());
-  if (rig.num_cameras() != num_cameras)
-    ThrowInputError(options.rig, "",
-                    "the rig has " + std::to_string(rig.num_cameras()) + " cameras (" +
-                        RigNames(rig) + ") but " + std::to_string(num_cameras) +
-                        " videos were given with --camera; give one video per rig camera, in "
-                        "the rig's order");
-  for (int c = 0; c < num_cameras; ++c) {
-    const std::string stem = fs::path(options.cameras[c]).stem().string();
-    const std::optional<CameraId> named = rig.FindCamera(stem);
-    if (named && named->value != c)
-      ThrowInputError(options.cameras[c], "",
-                      "this video is --camera number " + std::to_string(c + 1) +
-                          ", where the rig has camera '" + rig.cameras[c].name +
-                          "', but its name is that of the rig's camera number " +
-                          std::to_string(named->value + 1) +
-                          "; give the videos in the rig's order (" + RigNames(rig) + ")");
-  }
 
   frontend::FrontEndOptions fe_options;
   fe_options.family = options.family;

@@ -243,7 +243,8 @@ TEST_F(TrackCommandTest, CameraCountOrderAndSizeMismatchesAreClearErrors) {
   RunResult r =
       RunMeshsteer(dir_->path(), Track(Scene() / "rig.yaml", Cameras({"cam0", "cam1"}), out));
   EXPECT_EQ(r.status, 1);
-  EXPECT_NE(r.err.find("the rig has 3 cameras (cam0 cam1 cam2) but 2 videos"), std::string::npos)
+  EXPECT_NE(r.err.find("the rig has 3 cameras (cam0 cam1 cam2) but 2 were given with --camera"),
+            std::string::npos)
       << r.err;
 
   r = RunMeshsteer(dir_->path(),
