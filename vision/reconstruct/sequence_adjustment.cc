@@ -40,25 +40,20 @@ struct Observation {
 struct ObservationModel {
   Camera::Params params;
   Eigen::Vector2d observed_px;
-  bool baseline_parameterised;  // camera 1: p = centre - centre of camera 0
   Eigen::Vector3d centre0;
   MotionKind kind;
   double s0_s;
   double inv_span_per_s;
 
-  // q: unit quaternion (x, y, z, w) of cam_from_world; p: translation of cam_from_world, or
-  // for camera 1 the baseline vector; dt: time offset; xk, xa, xb: points (xa, xb unused as
-  // the kind says).
+  // q: unit quaternion (x, y, z, w) of cam_from_world; p: the camera's centre minus camera 0's
+  // (for camera 1 the baseline vector; a position is held by holding p); dt: time offset;
+  // xk, xa, xb: points (xa, xb unused as the kind says).
   template <typename T>
   bool Residual(const T* q, const T* p, const T* dt, const T* xk, const T* xa, const T* xb,
                 T* residual) const {
     const Eigen::Map<const Eigen::Quaternion<T>> rotation(q);
     const Eigen::Map<const Eigen::Matrix<T, 3, 1>> p_vec(p);
-    Eigen::Matrix<T, 3, 1> translation;
-    if (baseline_parameterised)
-      translation = -(rotation * (centre0.cast<T>() + p_vec));
-    else
-      translation = p_vec;
+    const Eigen::Matrix<T, 3, 1> translation = -(rotation * (centre0.cast<T>() + p_vec));
     Eigen::Matrix<T, 3, 1> x = Eigen::Map<const Eigen::Matrix<T, 3, 1>>(xk);
     if (kind != MotionKind::kStatic) {
       const T c = (T(s0_s) + dt[0]) * T(inv_span_per_s);
@@ -104,7 +99,7 @@ struct OneSidedCost {
 // All unknowns, in the layout Ceres works on.
 struct Parameters {
   std::vector<Eigen::Vector4d> q;               // per camera, (x, y, z, w)
-  std::vector<Eigen::Vector3d> p;               // per camera: translation, or baseline for camera 1
+  std::vector<Eigen::Vector3d> p;               // per camera: centre - camera 0's centre
   std::vector<double> dt;                       // per camera
   std::vector<std::vector<Eigen::Vector3d>> x;  // [frame][marker]
   std::vector<std::vector<bool>> used;          // [frame][marker]
@@ -113,14 +108,12 @@ struct Parameters {
 Rigid3 CamFromWorld(const Parameters& prm, int c, const Eigen::Vector3d& centre0) {
   Eigen::Quaterniond r(prm.q[c][3], prm.q[c][0], prm.q[c][1], prm.q[c][2]);
   r.normalize();
-  if (c == 1) return Rigid3(r, -(r * (centre0 + prm.p[c])));
-  return Rigid3(r, prm.p[c]);
+  return Rigid3(r, -(r * (centre0 + prm.p[c])));
 }
 
 ObservationModel ModelOf(const CameraRig& rig, const Observation& o, const Eigen::Vector3d& c0) {
   return ObservationModel{rig.cameras[o.camera].camera.params(),
                           o.pixel_px,
-                          o.camera == 1,
                           c0,
                           o.kind,
                           o.s0_s,
@@ -310,7 +303,7 @@ SequenceAdjustmentResult AdjustSequence(const CameraRig& rig,
   for (int c = 0; c < c_count; ++c) {
     const Rigid3& cw = rig.cameras[c].cam_from_world;
     prm.q[c] = cw.rotation.normalized().coeffs();
-    prm.p[c] = c == 1 ? Eigen::Vector3d(centre1 - centre0) : cw.translation;
+    prm.p[c] = cw.Inverse().translation - centre0;
     if (!options.initial_time_offsets_s.empty()) prm.dt[c] = options.initial_time_offsets_s[c];
   }
   prm.x.assign(f_count, std::vector<Eigen::Vector3d>(num_markers, Eigen::Vector3d::Constant(kNaN)));
@@ -450,7 +443,10 @@ SequenceAdjustmentResult AdjustSequence(const CameraRig& rig,
           problem.SetParameterBlockConstant(p);
         } else {
           problem.SetManifold(q, new ceres::EigenQuaternionManifold());
-          if (c == 1) problem.SetManifold(p, new ceres::SphereManifold<3>());
+          if (!options.refine_positions)
+            problem.SetParameterBlockConstant(p);
+          else if (c == 1)
+            problem.SetManifold(p, new ceres::SphereManifold<3>());
         }
       }
       if (problem.HasParameterBlock(&prm.dt[c]) && (c == 0 || !options.refine_time_offsets))

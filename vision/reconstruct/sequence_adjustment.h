@@ -43,6 +43,10 @@ enum class RobustLoss { kHuber, kCauchy };
 
 struct SequenceAdjustmentOptions {
   bool refine_extrinsics = true;    // cameras 1..C-1 (camera 0 is the gauge)
+  // With refine_extrinsics: also the cameras' positions (false: orientations only). A camera
+  // whose markers are seen with only one other camera has its distance along that baseline
+  // unconstrained (the epipolar geometry fixes its direction only); hold the positions then.
+  bool refine_positions = true;
   bool refine_time_offsets = true;  // dt_c of cameras 1..C-1
   // Initial time offsets, one per camera (seconds), or empty for all 0. Entry 0 must be 0.
   std::vector<double> initial_time_offsets_s;

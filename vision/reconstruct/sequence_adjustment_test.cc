@@ -169,6 +169,27 @@ TEST(AdjustSequence, RecoversPerturbedExtrinsicsAndTimeOffset) {
   EXPECT_LT(after.point_rms_m, before.point_rms_m / 6.0);
 }
 
+// Orientations only (refine_positions = false, what `track --refine-rig` does unless asked for
+// positions): 1 deg turns of cameras 1 and 2 are recovered, and every camera centre stays
+// exactly where it was given.
+TEST(AdjustSequence, OrientationsOnlyHoldTheCameraPositions) {
+  const Scene s = MakeScene(45, 0.008, 0.3, testing::TestSeed());
+  const CameraRig start = Perturb(s.truth, 1.0, 0.0, testing::TestSeed() + 1);
+  SequenceAdjustmentOptions o;
+  o.refine_positions = false;
+  const SequenceAdjustmentResult r = AdjustSequence(start, s.frames, kMarkers, o);
+  ASSERT_TRUE(r.usable) << r.message;
+  const Errors before = Compare(s, start, r.initial_points), after = Compare(s, r.rig, r.points);
+  Print("before", before);
+  Print("after ", after);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_LT((Centre(r.rig.cameras[c]) - Centre(start.cameras[c])).norm(), 1e-9) << c;
+    EXPECT_LT(after.rotation_deg[c], 0.08) << c;
+  }
+  EXPECT_NEAR(r.time_offsets_s[2], 0.008, 0.001);
+  EXPECT_LT(after.point_rms_m, before.point_rms_m / 6.0);
+}
+
 // Without the time offsets in the model, camera 2's 8 ms (about 8 mm of motion) stays in the
 // residuals and in the points (45 frames). Measured (seed 42): reprojection RMS 1.26 px and
 // point RMS 2.20 mm without the offsets, 0.300 px and 0.656 mm with them (seeds 1-7: 1.15-1.32
