@@ -151,6 +151,12 @@ struct TrackCommandOptions {
   double smooth_hz = 0.0;            // > 0: zero-phase smoothing with this cutoff (0 = none)
   int threads = 2;                   // detection threads (cameras are split over them)
   std::string overlay_dir;           // also write per-camera overlay videos here
+  // Tag specs: refine the rig's extrinsics and time offsets from the take (sequence bundle
+  // adjustment, vision/reconstruct/sequence_adjustment.h), write the refined rig here and
+  // triangulate the markers with it. Empty = off.
+  std::string refine_rig;
+  bool refine_positions = false;     // with refine_rig: the camera positions too (not only the
+                                     // orientations and time offsets)
   bool force = false;
 };
 int RunTrack(const TrackCommandOptions& options, std::ostream& out);

@@ -276,6 +276,14 @@ int main(int argc, char** argv) {
   track_cmd->add_option("--overlay", track.overlay_dir,
                         "also write per-camera overlay videos (DIR/<camera>_overlay.avi): "
                         "detections, ids and the reprojected 3D markers");
+  track_cmd->add_option("--refine-rig", track.refine_rig,
+                        "tag markers: refine the rig's camera orientations and time offsets "
+                        "from the take (sequence bundle adjustment), write the refined rig (YAML) "
+                        "here and triangulate with it");
+  track_cmd->add_flag("--refine-positions", track.refine_positions,
+                      "with --refine-rig: the camera positions too (needs markers seen by 3 "
+                      "cameras at once: a camera sharing markers with one other camera only "
+                      "can slide along that baseline)");
   track_cmd->add_flag("--force", track.force, "replace an existing output");
   track_cmd->callback([&] { status = meshsteer::RunTrack(track, std::cout); });
   // --- end track ---

@@ -13,12 +13,19 @@
 // across cameras and over time by vision/reconstruct/colour_tracker.h; markers sharing a colour
 // are told apart at the start by the reference layout (--reference: a mesh whose vertices the
 // spec names, or a trained model).
+// --refine-rig (tag markers): the take's own observations refine the rig's camera orientations
+// and time offsets, with --refine-positions the positions too (vision/reconstruct/
+// sequence_adjustment.h); the markers are triangulated with the refined rig, which is written.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <functional>
+#include <sstream>
 #include <thread>
+
+#include <Eigen/Geometry>
 
 #include "apps/command_util.h"
 #include "apps/commands.h"
@@ -31,6 +38,7 @@
 #include "transfer/model.h"
 #include "vision/frontend/marker_frontend.h"
 #include "vision/reconstruct/marker_filter.h"
+#include "vision/reconstruct/sequence_adjustment.h"
 #include "vision/overlay/overlay.h"
 #include "vision/reconstruct/tracking_spec.h"
 #include "vision/reconstruct/triangulate.h"
@@ -95,6 +103,59 @@ void WriteOverlay(int c, const CameraStream& s, const frontend::MarkerFrontEnd& 
   if (!why.empty()) problems->push_back(why);
 }
 
+// --refine-rig: the sequence adjustment of the take; when usable, writes the refined rig and
+// triangulates every frame with it (frames are replaced). Returns the report's lines.
+std::string RefineRig(const CameraRig& rig,
+                      const std::vector<std::vector<FrameObservations>>& observations,
+                      int num_markers, const TrackCommandOptions& options,
+                      const reconstruct::TriangulationOptions& tri,
+                      std::vector<MarkerFrame>* frames) {
+  std::ostringstream out;
+  reconstruct::SequenceAdjustmentOptions o;
+  o.num_threads = options.threads;
+  o.refine_positions = options.refine_positions;
+  reconstruct::SequenceAdjustmentResult r;
+  try {
+    r = reconstruct::AdjustSequence(rig, observations, num_markers, o);
+  } catch (const InputError& e) {
+    out << "warning: --refine-rig: the rig was not refined (" << e.what()
+        << "); the markers were triangulated with " << options.rig << "\n";
+    return out.str();
+  }
+  if (!r.usable) {
+    out << "warning: --refine-rig: the rig was not refined (" << r.message
+        << "); the markers were triangulated with " << options.rig << "\n";
+    return out.str();
+  }
+  WriteRig(options.refine_rig, r.rig);
+  char line[200];
+  std::snprintf(line, sizeof(line),
+                "refined the rig from %d points in %d frames: reprojection RMS %.3f -> %.3f px "
+                "(%d of %d views kept), %.1f s\n",
+                r.num_points_final, r.num_frames, r.initial_rms_px, r.final_rms_px,
+                r.num_observations_final, r.num_observations, r.solve_time_s);
+  out << line << "camera   moved_mm  turned_deg  time_offset_ms\n";
+  for (int c = 0; c < rig.num_cameras(); ++c) {
+    const Rigid3 a = rig.cameras[c].cam_from_world.Inverse(),
+                 b = r.rig.cameras[c].cam_from_world.Inverse();
+    const double turned = Eigen::AngleAxisd(a.rotation.conjugate() * b.rotation).angle();
+    std::snprintf(line, sizeof(line), "%-8s %8.1f  %10.3f  %14.2f\n",
+                  rig.cameras[c].name.c_str(), 1000.0 * (b.translation - a.translation).norm(),
+                  turned * 180.0 / M_PI, 1000.0 * r.time_offsets_s[c]);
+    out << line;
+  }
+  out << "wrote " << options.refine_rig << " ("
+      << (options.refine_positions
+              ? "camera " + rig.cameras[0].name + " and the distance from it to " +
+                    rig.cameras[1].name + " are the given rig's"
+              : "orientations refined, positions the given rig's (--refine-positions: them too)")
+      << "; the time offsets are reported, not applied to the triangulation)\n";
+  for (std::size_t f = 0; f < frames->size(); ++f)
+    (*frames)[f] =
+        reconstruct::TriangulateFrame(r.rig, observations[f], num_markers, tri).markers;
+  return out.str();
+}
+
 }  // namespace
 
 int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
@@ -112,6 +173,17 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   if (options.threads < 1) ThrowInputError("", "--threads", "must be >= 1");
   if (options.max_frames < 0) ThrowInputError("", "--max-frames", "must be >= 0 (0 = all)");
   RefuseToOverwrite(options.output, options.force);
+  if (options.refine_positions && options.refine_rig.empty())
+    ThrowInputError("", "--refine-positions", "needs --refine-rig RIG.yaml");
+  if (!options.refine_rig.empty()) {
+    if (fs::path(options.refine_rig).extension() != ".yaml" &&
+        fs::path(options.refine_rig).extension() != ".yml")
+      ThrowInputError(options.refine_rig, "--refine-rig", "expected a rig file name ending in .yaml");
+    if (fs::absolute(options.refine_rig) == fs::absolute(options.rig))
+      ThrowInputError(options.refine_rig, "--refine-rig",
+                      "is the input rig; give another file for the refined rig");
+    RefuseToOverwrite(options.refine_rig, options.force);
+  }
   reconstruct::TriangulationOptions tri;
   tri.max_reprojection_error_px = options.max_reprojection_error_px;
   if (const std::string why = tri.Check(); !why.empty())
@@ -121,6 +193,11 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   const reconstruct::TrackingSpec spec = reconstruct::ReadTrackingSpec(options.markers);
   CheckCamerasMatchRig(rig, options.rig, options.cameras);
   const int num_cameras = static_cast<int>(options.cameras.size());
+
+  if (!options.refine_rig.empty() && spec.spheres())
+    ThrowInputError(options.markers, "--refine-rig",
+                    "needs tag markers: colour markers get their identities in the tracker, "
+                    "after the 2D observations the adjustment would need");
 
   frontend::FrontEndOptions fe_options;
   fe_options.family = options.family;
@@ -166,7 +243,12 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
     o.rate_hz = rate_hz;
     overlay_writer.emplace(options.overlay_dir, o);
   }
-  std::vector<reconstruct::FrameTriangulation> frames;
+  // Only each frame's 3D markers are kept for the end (gap filling and smoothing need the whole
+  // take): under 1 kB a frame for 16 markers, under 18 MB for 10 minutes at 30 Hz.
+  std::vector<MarkerFrame> frames;
+  // --refine-rig: every frame's 2D marker observations (about 1.5 kB a frame for 16 markers in
+  // 3 cameras), for the sequence adjustment and the triangulation with the refined rig.
+  std::vector<std::vector<FrameObservations>> observations;
   std::vector<int> seen2(num_markers, 0), tracked(num_markers, 0), views_used(num_markers, 0);
   std::vector<double> rms_sum(num_markers, 0.0);
   {
@@ -198,17 +280,27 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
           views_used[m] += r.num_views_used;
         }
       }
-      frames.push_back(std::move(ft));
+      frames.push_back(std::move(ft.markers));
+      if (!options.refine_rig.empty()) {
+        std::vector<FrameObservations> seen;
+        for (int c = 0; c < num_cameras; ++c)
+          if (fe->last(c).has_frame) seen.push_back(fe->last(c).observations);
+        observations.push_back(std::move(seen));
+      }
       const double fraction =
           expected_frames > 0 ? std::min(1.0, static_cast<double>(f + 1) / expected_frames) : 0.0;
       bar.Update(fraction, "frame " + std::to_string(f + 1));
     }
   }
 
+  std::string refine_report;
+  if (!options.refine_rig.empty())
+    refine_report = RefineRig(rig, observations, num_markers, options, tri, &frames);
+
   MarkerTrajectories trajectories(names, static_cast<int>(frames.size()), rate_hz);
   for (int f = 0; f < static_cast<int>(frames.size()); ++f)
     for (int m = 0; m < num_markers; ++m)
-      if (frames[f].markers.valid[m]) trajectories.Set(f, m, frames[f].markers.positions_m.col(m));
+      if (frames[f].valid[m]) trajectories.Set(f, m, frames[f].positions_m.col(m));
   // Short gaps (both ends tracked, at most fill_gap_frames long) are interpolated linearly;
   // longer gaps stay missing.
   // --smooth: the robust zero-phase smoother within tracked segments (before gap filling).
@@ -322,6 +414,7 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
         << " frames between tracked values (longest: " << spec.markers[longest.marker].name
         << ", frames " << longest.first + 1 << "-" << longest.first + longest.length << ", "
         << longest.length << " frames)\n";
+  out << refine_report;
   out << "wrote " << options.output << ": " << frames.size() << " frames, " << num_markers
       << " markers, " << trajectories.CountValid() << " values\n";
   if (overlay_writer) {

@@ -13,6 +13,8 @@
 #include <map>
 #include <sstream>
 
+#include <Eigen/Geometry>
+
 #include "calib/rig_io.h"
 #include "core/formats/marker_io.h"
 #include "tests/testing/testing.h"
@@ -82,6 +84,13 @@ class TrackCommandTest : public ::testing::Test {
     r = RunMeshsteer(dir_->path(),
                      "synth --scene " + Q(dir_->path() / "arc.yaml") + " -o " + Q(Arc()));
     ASSERT_EQ(r.status, 0) << r.err;
+    // The same arc for 24 frames, enough tag views for the sequence adjustment (--refine-rig).
+    std::ofstream(dir_->path() / "arc24.yaml")
+        << "preset: horse-trot-3cam\nframes: 24\ncameras:\n  azimuth_start_deg: 20\n"
+           "  azimuth_span_deg: 90\n  ring_radius_m: 4.0\n";
+    r = RunMeshsteer(dir_->path(),
+                     "synth --scene " + Q(dir_->path() / "arc24.yaml") + " -o " + Q(Arc24()));
+    ASSERT_EQ(r.status, 0) << r.err;
   }
   static void TearDownTestSuite() {
     delete dir_;
@@ -89,6 +98,7 @@ class TrackCommandTest : public ::testing::Test {
   }
   static fs::path Scene() { return dir_->path() / "scene"; }
   static fs::path Arc() { return dir_->path() / "arc"; }
+  static fs::path Arc24() { return dir_->path() / "arc24"; }
   static std::string Cameras(const std::vector<std::string>& names,
                              const fs::path& scene = Scene()) {
     std::string s;
@@ -113,13 +123,16 @@ struct Accuracy {
 };
 
 // Runs track on a scene folder and compares with its markers.csv and truth2d/.
+// rig: the rig to track with (empty: the scene's); extra: more options.
 Accuracy TrackAndCompare(const fs::path& dir, const fs::path& scene, const fs::path& out,
-                         std::string* stdout_text) {
+                         std::string* stdout_text, const fs::path& rig = {},
+                         const std::string& extra = "") {
   Accuracy a;
   const RunResult r = RunMeshsteer(
-      dir, "track --rig " + Q(scene / "rig.yaml") + " --markers " + Q(scene / "markers.yaml") +
-               " --camera " + Q(scene / "cam0.avi") + " --camera " + Q(scene / "cam1.avi") +
-               " --camera " + Q(scene / "cam2.avi") + " -o " + Q(out));
+      dir, "track --rig " + Q(rig.empty() ? scene / "rig.yaml" : rig) + " --markers " +
+               Q(scene / "markers.yaml") + " --camera " + Q(scene / "cam0.avi") + " --camera " +
+               Q(scene / "cam1.avi") + " --camera " + Q(scene / "cam2.avi") + " -o " + Q(out) +
+               extra);
   EXPECT_EQ(r.status, 0) << r.err << r.out;
   *stdout_text = r.out;
   if (r.status != 0) return a;
@@ -177,6 +190,77 @@ TEST_F(TrackCommandTest, TracksRenderedTagsWithinAMillimetre) {
   EXPECT_LT(a.max_mm, 2.0);
   EXPECT_GE(a.eligible, 15);
   EXPECT_GE(a.recall(), 0.2);  // measured 0.29: detection-limited (see above)
+}
+
+// How far rig b's cameras are from rig a's: the largest centre distance (mm) and turn (deg).
+std::pair<double, double> RigDistance(const CameraRig& a, const CameraRig& b) {
+  double mm = 0, deg = 0;
+  for (int c = 0; c < a.num_cameras(); ++c) {
+    const Rigid3 wa = a.cameras[c].cam_from_world.Inverse(), wb = b.cameras[c].cam_from_world.Inverse();
+    mm = std::max(mm, 1000.0 * (wa.translation - wb.translation).norm());
+    deg = std::max(deg, Eigen::AngleAxisd(wa.rotation.conjugate() * wb.rotation).angle() * 180 / M_PI);
+  }
+  return {mm, deg};
+}
+
+// --refine-rig on the 24-frame arc: track is given the true rig with cameras 1 and 2 turned by
+// 1 deg about their centres (camera 0 is the adjustment's gauge and the positions are held, so
+// the refined rig can be compared with the truth as it is). The refined rig comes back near
+// the truth, and the markers triangulated with it are far closer to the true ones than with
+// the rig given. (With the positions refined too, --refine-positions, camera 2 slid 59 mm
+// along its baseline to camera 1 at 0.025 px: its tags are seen with camera 1 only.)
+// Measured: reprojection RMS 4.59 -> 0.028 px over 60 points; the rig 1 deg -> 0.035 deg from
+// the truth; markers RMS 56.4 mm over 21 values (the turned rig fails the 4 px outlier test) ->
+// 16.5 mm over 70, against 15.2 mm over the same 70 with the true rig (gap-filled hooves).
+TEST_F(TrackCommandTest, RefineRigRecoversPerturbedCamerasFromTheTake) {
+  const CameraRig truth = ReadRig((Arc24() / "rig.yaml").string());
+  CameraRig bad = truth;
+  auto turn = [](RigCamera* cam, const Eigen::Vector3d& axis, const Eigen::Vector3d& move) {
+    const Rigid3 world_from_cam = cam->cam_from_world.Inverse();
+    const Eigen::Quaterniond r(Eigen::AngleAxisd(M_PI / 180.0, axis.normalized()));
+    cam->cam_from_world =
+        Rigid3(r * world_from_cam.rotation, world_from_cam.translation + move).Inverse();
+  };
+  turn(&bad.cameras[1], Eigen::Vector3d(0.3, 1, 0.2), Eigen::Vector3d::Zero());
+  turn(&bad.cameras[2], Eigen::Vector3d(1, -0.2, 0.4), Eigen::Vector3d::Zero());
+  const fs::path bad_path = dir_->path() / "refine_given_rig.yaml", refined = dir_->path() / "refine_refined_rig.yaml";
+  WriteRig(bad_path.string(), bad);
+  const double bad_deg = RigDistance(truth, bad).second;
+
+  std::string text;
+  const Accuracy as_given = TrackAndCompare(dir_->path(), Arc24(), dir_->path() / "refine_given.csv", &text, bad_path);
+  const Accuracy with_refined =
+      TrackAndCompare(dir_->path(), Arc24(), dir_->path() / "refine_refined.csv", &text, bad_path,
+                      " --refine-rig " + Q(refined));
+  std::printf("%s", text.c_str());
+  std::string true_text;
+  const Accuracy true_rig = TrackAndCompare(dir_->path(), Arc24(), dir_->path() / "refine_true.csv", &true_text);
+  std::printf("with the true rig: markers RMS %.2f mm, %d values\n", true_rig.rms_mm, true_rig.tracked);
+  ASSERT_TRUE(fs::exists(refined)) << text;
+  const auto [mm, deg] = RigDistance(truth, ReadRig(refined.string()));
+  std::printf("rig given: %.3f deg from the truth; refined: %.1f mm, %.3f deg; markers RMS %.2f "
+              "-> %.2f mm, %d -> %d values\n",
+              bad_deg, mm, deg, as_given.rms_mm, with_refined.rms_mm, as_given.tracked,
+              with_refined.tracked);
+  EXPECT_NE(text.find("refined the rig from"), std::string::npos) << text;
+  EXPECT_NE(text.find("wrote " + refined.string()), std::string::npos) << text;
+  EXPECT_LT(deg, 0.2 * bad_deg);
+  EXPECT_LT(mm, 1e-3);  // the positions are held
+  EXPECT_LT(with_refined.rms_mm, 0.5 * as_given.rms_mm);
+  EXPECT_EQ(with_refined.tracked, true_rig.tracked);
+  EXPECT_LT(with_refined.rms_mm, 1.2 * true_rig.rms_mm);
+
+  // The refined rig must not replace the input, nor an existing file without --force.
+  RunResult r = RunMeshsteer(dir_->path(), Track(bad_path, Cameras({"cam0", "cam1", "cam2"}, Arc24()),
+                                                 dir_->path() / "refine_again.csv", Arc24()) +
+                                               " --refine-rig " + Q(bad_path));
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("is the input rig"), std::string::npos) << r.err;
+  r = RunMeshsteer(dir_->path(), Track(bad_path, Cameras({"cam0", "cam1", "cam2"}, Arc24()),
+                                       dir_->path() / "refine_again.csv", Arc24()) +
+                                     " --refine-rig " + Q(refined));
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("--force"), std::string::npos) << r.err;
 }
 
 // --overlay: one MJPEG video per camera with every frame, readable by OpenCV, at the take's
