@@ -189,6 +189,7 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
     overlay_writer.emplace(options.overlay_dir, o);
   }
   std::vector<reconstruct::FrameTriangulation> frames;
+  std::vector<std::vector<FrameObservations>> observations;  // colour specs: per frame, for the backward pass
   std::vector<int> seen2(num_markers, 0), tracked(num_markers, 0), views_used(num_markers, 0);
   std::vector<double> rms_sum(num_markers, 0.0);
   {
@@ -200,7 +201,11 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       if (std::none_of(streams.begin(), streams.end(),
                        [](const CameraStream& s) { return s.alive; }))
         break;  // every source has ended
-      reconstruct::FrameTriangulation ft = fe->Reconstruct(1.0 / rate_hz);
+      std::vector<FrameObservations> per_camera;
+      for (int c = 0; c < num_cameras; ++c)
+        if (fe->last(c).has_frame) per_camera.push_back(fe->last(c).observations);
+      reconstruct::FrameTriangulation ft = fe->Reconstruct(per_camera, 1.0 / rate_hz);
+      if (fe->colour_tracker()) observations.push_back(std::move(per_camera));
       if (overlay_writer) {
         std::vector<std::vector<std::string>> problems(threads);
         ForEachCamera(threads, num_cameras, [&](int c, int t) {
@@ -210,22 +215,33 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
           for (const std::string& why : p)
             if (overlay_problems.size() < 5) overlay_problems.push_back(why);
       }
-      for (int m = 0; m < num_markers; ++m) {
-        const reconstruct::TriangulationResult& r = ft.points[m];
-        if (r.status == reconstruct::TriangulationStatus::kTooFewViews) continue;
-        ++seen2[m];
-        if (r.ok()) {
-          ++tracked[m];
-          rms_sum[m] += r.rms_reprojection_px;
-          views_used[m] += r.num_views_used;
-        }
-      }
       frames.push_back(std::move(ft));
       const double fraction =
           expected_frames > 0 ? std::min(1.0, static_cast<double>(f + 1) / expected_frames) : 0.0;
       bar.Update(fraction, "frame " + std::to_string(f + 1));
     }
   }
+
+  // Colour markers: the frames before the labelled one are tracked backwards from it (offline
+  // only; `live` is causal and loses them).
+  int backward_frames = 0;
+  if (const reconstruct::ColourMarkerTracker* colour_tracker = fe->colour_tracker()) {
+    std::vector<reconstruct::FrameTriangulation> before =
+        colour_tracker->TrackBackward(observations, frames, 1.0 / rate_hz);
+    backward_frames = static_cast<int>(before.size());
+    for (std::size_t f = 0; f < before.size(); ++f) frames[f] = std::move(before[f]);
+  }
+  for (const reconstruct::FrameTriangulation& ft : frames)
+    for (int m = 0; m < num_markers; ++m) {
+      const reconstruct::TriangulationResult& r = ft.points[m];
+      if (r.status == reconstruct::TriangulationStatus::kTooFewViews) continue;
+      ++seen2[m];
+      if (r.ok()) {
+        ++tracked[m];
+        rms_sum[m] += r.rms_reprojection_px;
+        views_used[m] += r.num_views_used;
+      }
+    }
 
   MarkerTrajectories trajectories(names, static_cast<int>(frames.size()), rate_hz);
   for (int f = 0; f < static_cast<int>(frames.size()); ++f)
@@ -303,6 +319,9 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       if (st.start_second_residual_m > 0)
         out << " (layout fit RMS " << st.start_residual_m << ", next best labelling "
             << st.start_second_residual_m << ")";
+      if (backward_frames > 0)
+        out << "; " << (backward_frames == 1 ? "frame 1" : "frames 1-" + std::to_string(backward_frames))
+            << " tracked backwards from it";
       out << "\n";
     }
   }

@@ -114,6 +114,7 @@ std::string ColourTrackerOptions::Check() const {
   if (max_prediction_frames < 0) return "max_prediction_frames must be >= 0";
   if (!(min_start_fraction > 0 && min_start_fraction <= 1)) return "min_start_fraction must be in (0, 1]";
   if (!(start_margin >= 1)) return "start_margin must be >= 1";
+  if (!(min_separation_m >= 0)) return "min_separation_m must be >= 0";
   return triangulation.Check();
 }
 
@@ -213,7 +214,7 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
           }
           for (const Prediction& p : predictions) {
             const double d = (x - p.x).norm();
-            if (p.colour != colour || !(d < p.gate_m)) continue;
+            if (p.colour != colour || !p.tracked || !(d < p.gate_m)) continue;
             c.in_gate = true;
             c.prediction_distance = std::min(c.prediction_distance, d);
           }
@@ -500,6 +501,68 @@ void ColourMarkerTracker::LabelLateMarkers(const std::vector<std::vector<Point>>
 
 int ColourMarkerTracker::ColourIndex(int marker) const { return colour_index_[marker]; }
 
+void ColourMarkerTracker::Remember(int k, const Eigen::Vector3d& x, double elapsed) {
+  if (seen_once_[k]) {
+    before_last_[k] = last_[k];
+    last_step_s_[k] = elapsed;
+    seen_twice_[k] = true;
+  }
+  last_[k] = x;
+  seen_once_[k] = true;
+  since_last_s_[k] = 0.0;
+  frames_lost_[k] = 0;
+}
+
+void ColourMarkerTracker::Snapshot(const std::vector<int>& seen_now, const Eigen::Matrix3Xd& positions) {
+  // Each marker seen now keeps where every marker seen now was (for LabelLateMarkers).
+  const int m = static_cast<int>(marker_colour_.size());
+  for (int k : seen_now) {
+    snapshot_valid_[k].assign(m, false);
+    for (int j : seen_now) {
+      snapshot_[k].col(j) = positions.col(j);
+      snapshot_valid_[k][j] = true;
+    }
+  }
+}
+
+void ColourMarkerTracker::Seed(const MarkerFrame& markers, double dt_s) {
+  const int m = static_cast<int>(marker_colour_.size());
+  MESHSTEER_CHECK(markers.positions_m.cols() == m && static_cast<int>(markers.valid.size()) == m);
+  std::vector<int> seen_now;
+  for (int k = 0; k < m; ++k) {
+    const double elapsed = since_last_s_[k] + dt_s;
+    if (!markers.valid[k] || !markers.positions_m.col(k).allFinite()) {
+      since_last_s_[k] = elapsed;
+      ++frames_lost_[k];
+      continue;
+    }
+    Remember(k, markers.positions_m.col(k), elapsed);
+    seen_now.push_back(k);
+  }
+  Snapshot(seen_now, markers.positions_m);
+  started_ = true;
+  ++frame_;
+}
+
+std::vector<FrameTriangulation> ColourMarkerTracker::TrackBackward(
+    const std::vector<std::vector<FrameObservations>>& frames,
+    const std::vector<FrameTriangulation>& tracked, double dt_s) const {
+  const long start = stats_.start_frame;
+  if (!started_ || start <= 0) return {};
+  if (static_cast<long>(frames.size()) < start || static_cast<long>(tracked.size()) <= start)
+    ThrowInputError("colour tracker", "",
+                    "the backward pass needs the detections of the frames before the labelled "
+                    "frame " + std::to_string(start) + " and the tracked labelled frame");
+  ColourMarkerTracker back(rig_, marker_colour_, layout_, options_);
+  // Seeded by the labelled frame and the (up to) two after it, latest first: the constant-
+  // velocity prediction then runs backwards in time.
+  const long last_seed = std::min<long>(start + 2, static_cast<long>(tracked.size()) - 1);
+  for (long f = last_seed; f >= start; --f) back.Seed(tracked[f].markers, dt_s);
+  std::vector<FrameTriangulation> out(start);
+  for (long f = start - 1; f >= 0; --f) out[f] = back.Track(frames[f], dt_s);
+  return out;
+}
+
 FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservations>& per_camera,
                                               double dt_s) {
   if (!(dt_s > 0) || !std::isfinite(dt_s)) ThrowInputError("colour tracker", "", "dt must be > 0");
@@ -520,6 +583,7 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
     if (seen_twice_[k] && frames_lost_[k] <= options_.max_prediction_frames && last_step_s_[k] > 0)
       p.x += (last_[k] - before_last_[k]) / last_step_s_[k] * elapsed;
     p.gate_m = std::clamp(options_.max_speed_m_s * elapsed, options_.min_gate_m, options_.max_gate_m);
+    p.tracked = frames_lost_[k] < options_.max_prediction_frames;
   }
   std::vector<std::vector<Point>> points(num_colours);
   long total_points = 0;
@@ -549,7 +613,43 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
       const std::vector<int> a = Assign(cost, static_cast<int>(points[c].size()));
       for (std::size_t i = 0; i < ks.size(); ++i) point_of_marker[ks[i]] = a[i];
     }
+    const std::vector<int> before_late = point_of_marker;  // -1: none yet, or labelled late
     LabelLateMarkers(points, &point_of_marker);
+    // Two markers of different colours are never at one place: a blob of one colour at the rim
+    // of a sphere of another (its colour blended with what is behind it) in two cameras
+    // triangulates as a point of that colour at that sphere. Of two markers whose points are
+    // closer than min_separation_m, a weak one (labelled late, or farther from its prediction
+    // than half its gate or than from the other's point) is missing if the other is not weak;
+    // of two weak ones, the one seen by fewer cameras, or else the farther from its prediction
+    // for its gate. Two well predicted markers are both kept (markers may be that close).
+    auto relative_distance = [&](int k) {  // to its prediction, for its gate (late: 1)
+      const Point& p = points[ColourIndex(k)][point_of_marker[k]];
+      return before_late[k] >= 0 && predictions[k].gate_m > 0
+                 ? (p.x - predictions[k].x).norm() / predictions[k].gate_m
+                 : 1.0;
+    };
+    auto weak = [&](int k, double between) {
+      if (before_late[k] < 0 || !(predictions[k].gate_m > 0)) return true;
+      const double d = (points[ColourIndex(k)][point_of_marker[k]].x - predictions[k].x).norm();
+      return d > 0.5 * predictions[k].gate_m || d > between;
+    };
+    for (int k = 0; k < m; ++k)
+      for (int j = k + 1; j < m && point_of_marker[k] >= 0; ++j) {
+        if (point_of_marker[j] < 0 || ColourIndex(j) == ColourIndex(k)) continue;
+        const Point& pk = points[ColourIndex(k)][point_of_marker[k]];
+        const Point& pj = points[ColourIndex(j)][point_of_marker[j]];
+        const double between = (pk.x - pj.x).norm();
+        if (!(between < options_.min_separation_m)) continue;
+        const bool weak_k = weak(k, between), weak_j = weak(j, between);
+        if (!weak_k && !weak_j) continue;
+        ++stats_.separation_conflicts;
+        bool drop_k = weak_k && !weak_j;
+        if (weak_k && weak_j)
+          drop_k = pk.result.num_views_used != pj.result.num_views_used
+                       ? pk.result.num_views_used < pj.result.num_views_used
+                       : relative_distance(k) > relative_distance(j);
+        (drop_k ? point_of_marker[k] : point_of_marker[j]) = -1;
+      }
   }
 
   FrameTriangulation out;
@@ -574,25 +674,10 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
     out.markers.valid[k] = true;
     out.markers.quality[k] = p.result.rms_reprojection_px;
     ++assigned;
-    if (seen_once_[k]) {
-      before_last_[k] = last_[k];
-      last_step_s_[k] = elapsed;
-      seen_twice_[k] = true;
-    }
-    last_[k] = p.x;
-    seen_once_[k] = true;
+    Remember(k, p.x, elapsed);
     assigned_now.push_back(k);
-    since_last_s_[k] = 0.0;
-    frames_lost_[k] = 0;
   }
-  // Each marker seen now keeps where every marker seen now was (for LabelLateMarkers).
-  for (int k : assigned_now) {
-    snapshot_valid_[k].assign(m, false);
-    for (int j : assigned_now) {
-      snapshot_[k].col(j) = out.markers.positions_m.col(j);
-      snapshot_valid_[k][j] = true;
-    }
-  }
+  Snapshot(assigned_now, out.markers.positions_m);
   stats_.assigned += assigned;
   stats_.unassigned += total_points - assigned;
   ++frame_;

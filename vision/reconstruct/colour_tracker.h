@@ -53,6 +53,8 @@ struct ColourTrackerOptions {
   int max_prediction_frames = 3;     // constant-velocity prediction only this long after a loss
   double min_start_fraction = 0.75;  // markers with a point needed to label the first frame
   double start_margin = 1.5;         // second-best labelling residual / best, at least
+  double min_separation_m = 0.08;    // markers of different colours are never closer than this
+                                     // (closer: one is a colour fringe of the other's sphere)
   TriangulationOptions triangulation;
   std::string Check() const;         // empty if valid, else what is wrong
 };
@@ -66,6 +68,7 @@ struct ColourTrackerStats {
   double start_residual_m = 0;   // RMS of the similarity fit at the start (over its inliers)
   int start_inliers = 0;         // markers labelled at the start
   double start_second_residual_m = 0;  // the second-best labelling's (0: unique colours)
+  long separation_conflicts = 0;  // markers of two colours at one place (the weaker one dropped)
 };
 
 class ColourMarkerTracker {
@@ -80,6 +83,17 @@ class ColourMarkerTracker {
   // (Observation2D::marker = colour id). dt_s: time since the previous call (> 0).
   FrameTriangulation Track(const std::vector<FrameObservations>& per_camera, double dt_s);
 
+  // Offline only (this tracker is left as it is, so a causal caller is unaffected): the frames
+  // before the labelled one, tracked backwards in time from it, so that they are not lost.
+  // frames[f]: the detections given to Track for frame f (f = 0 .. start_frame at least);
+  // tracked[f]: what Track returned for frame f (those from start_frame on: up to three of them
+  // seed the backward motion); dt_s: the time between frames. Returns the results for frames
+  // 0 .. start_frame - 1, in forward order (empty if not started, or started at frame 0). The
+  // rules are Track's: a marker seen by fewer than two cameras is missing.
+  std::vector<FrameTriangulation> TrackBackward(const std::vector<std::vector<FrameObservations>>& frames,
+                                                const std::vector<FrameTriangulation>& tracked,
+                                                double dt_s) const;
+
   const ColourTrackerStats& stats() const { return stats_; }
   bool started() const { return started_; }
 
@@ -92,6 +106,8 @@ class ColourMarkerTracker {
     int colour = -1;
     Eigen::Vector3d x = Eigen::Vector3d::Zero();
     double gate_m = 0.0;  // 0: no prediction
+    bool tracked = false;  // lost for less than max_prediction_frames (a constant-velocity
+                           // prediction; else only where it was last seen, which may be stale)
   };
   std::vector<Point> PointsOfColour(const std::vector<FrameObservations>& per_camera, int colour,
                                     const std::vector<Prediction>& predictions);
@@ -100,6 +116,12 @@ class ColourMarkerTracker {
   void LabelLateMarkers(const std::vector<std::vector<Point>>& points,
                         std::vector<int>* point_of_marker) const;
   int ColourIndex(int marker) const;
+  // Takes markers' known positions as this time step's (valid ones seen, the others not):
+  // the backward pass starts from the forward pass's labelled frames this way.
+  void Seed(const MarkerFrame& markers, double dt_s);
+  // Marker k seen now at x, elapsed seconds after it was last seen.
+  void Remember(int k, const Eigen::Vector3d& x, double elapsed);
+  void Snapshot(const std::vector<int>& seen_now, const Eigen::Matrix3Xd& positions);
 
   CameraRig rig_;
   std::vector<int> marker_colour_;

@@ -60,56 +60,105 @@ struct TrackRun {
   int tracked = 0, swaps = 0;
   int eligible = 0, eligible_tracked = 0;  // seen by 2+ cameras, once the tracker has started
   int frames_before_start = 0;
+  int guessed = 0;  // values of markers seen by fewer than two cameras
 };
 
-// Tracks `frames` frames at 30 Hz; a marker is an identity swap when its tracked point is
-// nearer another marker's truth than its own.
-TrackRun TrackMotion(const CameraRig& rig, const Motion& motion, const std::vector<int>& colours,
-                const Eigen::Matrix3Xd& layout, int frames, double drop, int ghosts,
-                std::uint32_t seed, ColourMarkerTracker** keep = nullptr) {
-  std::mt19937 rng(seed);
+// What may go wrong in the views besides noise, drops and random ghosts.
+struct Trouble {
+  int first_frame = 0, frames = 0;  // frames [first_frame, first_frame + frames)
+  int hidden = -1;                  // this marker is seen by no camera then
+  int fringe_at = -1;               // a blob of the hidden marker's colour at this marker's
+                                    // sphere (2 px off its centre) in every camera then
+  double start_drop = 0.0;          // views dropped in the first start_frames frames
+  int start_frames = 0;
+};
+
+// The views of one frame (per camera) and how many cameras saw each marker.
+struct FrameViews {
+  std::vector<FrameObservations> per_camera;
+  std::vector<int> views;
+};
+
+FrameViews RenderFrame(const CameraRig& rig, const Eigen::Matrix3Xd& truth, const std::vector<int>& colours,
+                       int f, double drop, int ghosts, const Trouble& trouble, std::mt19937& rng) {
   std::normal_distribution<double> noise(0.0, 0.3);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   std::uniform_real_distribution<double> ux(0.0, 1279.0), uy(0.0, 719.0);
-  auto* tracker = new ColourMarkerTracker(rig, colours, layout);
+  const int m = static_cast<int>(colours.size());
+  const bool troubled = f >= trouble.first_frame && f < trouble.first_frame + trouble.frames;
+  if (f < trouble.start_frames) drop = trouble.start_drop;
+  FrameViews fv;
+  fv.views.assign(m, 0);
+  for (int c = 0; c < rig.num_cameras(); ++c) {
+    FrameObservations obs;
+    obs.camera = CameraId(c);
+    obs.frame_index = f;
+    for (int k = 0; k < m; ++k) {
+      if (u01(rng) < drop || (troubled && k == trouble.hidden)) continue;
+      const auto p = rig.Project(CameraId(c), truth.col(k));
+      if (!p) continue;
+      obs.observations.push_back({MarkerId(colours[k]), *p + Eigen::Vector2d(noise(rng), noise(rng)), 1.0});
+      ++fv.views[k];
+    }
+    if (troubled && trouble.fringe_at >= 0)
+      if (const auto p = rig.Project(CameraId(c), truth.col(trouble.fringe_at)))
+        obs.observations.push_back({MarkerId(colours[trouble.hidden]), *p + Eigen::Vector2d(2.0, 0.0), 1.0});
+    for (int g = 0; g < ghosts; ++g)  // a blob of a marker colour somewhere in the image
+      obs.observations.push_back({MarkerId(colours[g % m]), Eigen::Vector2d(ux(rng), uy(rng)), 1.0});
+    fv.per_camera.push_back(obs);
+  }
+  return fv;
+}
+
+// Adds one frame's result to the run; a marker is an identity swap when its tracked point is
+// nearer another marker's truth than its own.
+void Score(const FrameTriangulation& out, const Eigen::Matrix3Xd& truth, const std::vector<int>& views,
+           bool started, TrackRun* run, double* sse) {
+  const int m = static_cast<int>(views.size());
+  for (int k = 0; k < m; ++k) {
+    run->eligible += views[k] >= 2 && started;
+    if (!out.markers.valid[k]) continue;
+    const Eigen::Vector3d x = out.markers.positions_m.col(k);
+    const double e = (x - truth.col(k)).norm();
+    for (int j = 0; j < m; ++j)
+      if (j != k && (x - truth.col(j)).norm() < e) {
+        ++run->swaps;
+        break;
+      }
+    *sse += e * e;
+    ++run->tracked;
+    run->guessed += views[k] < 2;
+    run->eligible_tracked += views[k] >= 2 && started;
+  }
+}
+
+// Tracks `frames` frames at 30 Hz. With `backward`, the frames before the labelled one are
+// tracked backwards from it (ColourMarkerTracker::TrackBackward) and counted too.
+TrackRun TrackMotion(const CameraRig& rig, const Motion& motion, const std::vector<int>& colours,
+                const Eigen::Matrix3Xd& layout, int frames, double drop, int ghosts,
+                std::uint32_t seed, ColourMarkerTracker** keep = nullptr, const Trouble& trouble = {},
+                const ColourTrackerOptions& options = {}, bool backward = false) {
+  std::mt19937 rng(seed);
+  auto* tracker = new ColourMarkerTracker(rig, colours, layout, options);
   TrackRun run;
   double sse = 0;
-  const int m = static_cast<int>(colours.size());
+  std::vector<std::vector<FrameObservations>> observations;
+  std::vector<FrameTriangulation> results;
+  std::vector<std::vector<int>> views;
   for (int f = 0; f < frames; ++f) {
     const Eigen::Matrix3Xd truth = motion.At(f / 30.0);
-    std::vector<FrameObservations> per_camera;
-    std::vector<int> views(m, 0);
-    for (int c = 0; c < rig.num_cameras(); ++c) {
-      FrameObservations obs;
-      obs.camera = CameraId(c);
-      obs.frame_index = f;
-      for (int k = 0; k < m; ++k) {
-        if (u01(rng) < drop) continue;
-        const auto p = rig.Project(CameraId(c), truth.col(k));
-        if (!p) continue;
-        obs.observations.push_back({MarkerId(colours[k]), *p + Eigen::Vector2d(noise(rng), noise(rng)), 1.0});
-        ++views[k];
-      }
-      for (int g = 0; g < ghosts; ++g)  // a blob of a marker colour somewhere in the image
-        obs.observations.push_back({MarkerId(colours[g % m]), Eigen::Vector2d(ux(rng), uy(rng)), 1.0});
-      per_camera.push_back(obs);
-    }
-    const FrameTriangulation out = tracker->Track(per_camera, 1.0 / 30.0);
+    FrameViews fv = RenderFrame(rig, truth, colours, f, drop, ghosts, trouble, rng);
+    results.push_back(tracker->Track(fv.per_camera, 1.0 / 30.0));
     run.frames_before_start += !tracker->started();
-    for (int k = 0; k < m; ++k) {
-      run.eligible += views[k] >= 2 && tracker->started();
-      if (!out.markers.valid[k]) continue;
-      const Eigen::Vector3d x = out.markers.positions_m.col(k);
-      const double e = (x - truth.col(k)).norm();
-      for (int j = 0; j < m; ++j)
-        if (j != k && (x - truth.col(j)).norm() < e) {
-          ++run.swaps;
-          break;
-        }
-      sse += e * e;
-      ++run.tracked;
-      run.eligible_tracked += views[k] >= 2 && tracker->started();
-    }
+    if (!backward) Score(results.back(), truth, fv.views, tracker->started(), &run, &sse);
+    observations.push_back(std::move(fv.per_camera));
+    views.push_back(std::move(fv.views));
+  }
+  if (backward) {
+    const std::vector<FrameTriangulation> before = tracker->TrackBackward(observations, results, 1.0 / 30.0);
+    for (std::size_t f = 0; f < before.size(); ++f) results[f] = before[f];
+    for (int f = 0; f < frames; ++f)
+      Score(results[f], motion.At(f / 30.0), views[f], tracker->started(), &run, &sse);
   }
   run.rms_m = run.tracked ? std::sqrt(sse / run.tracked) : 0.0;
   if (keep) *keep = tracker;
@@ -166,6 +215,70 @@ TEST(ColourTrackerTest, TwoCamerasRejectMostGhosts) {
   EXPECT_LE(r.swaps, 0.005 * r.tracked);
   EXPECT_LT(r.rms_m, 0.015);
   EXPECT_GE(r.eligible_tracked, 0.95 * r.eligible);
+}
+
+// A sphere's rim blends with what is behind it: a magenta sphere over brown skin has a red
+// fringe, a green one a lime fringe. Seen in every camera, the fringe triangulates as a point
+// of the other colour at that sphere; while the marker of that colour is hidden, its gate
+// (or the search for a lost marker) took the fringe: a wrong identity up to 0.6 m off, the
+// horse trot's failure. Two markers of different colours are never at one place: the
+// weaker of the two is missing.
+TEST(ColourTrackerTest, ColourFringeAtAnotherSphereIsNotTakenForAHiddenMarker) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  const Motion motion = MakeMotion(16, 7);
+  // The hidden marker: 0; the fringe at the nearest marker of another colour.
+  int near = -1;
+  for (int j = 1; j < 16; ++j)
+    if (j % 8 != 0 && (near < 0 || (motion.rest.col(j) - motion.rest.col(0)).norm() <
+                                       (motion.rest.col(near) - motion.rest.col(0)).norm()))
+      near = j;
+  ASSERT_LT((motion.rest.col(near) - motion.rest.col(0)).norm(), 0.4);
+  Trouble trouble;
+  trouble.first_frame = 30;
+  trouble.frames = 15;
+  trouble.hidden = 0;
+  trouble.fringe_at = near;
+  ColourTrackerOptions without;
+  without.min_separation_m = 0;  // the tracker before the rule
+  const TrackRun before = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 90, 0.1, 2,
+                                      11, nullptr, trouble, without);
+  const TrackRun after = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 90, 0.1, 2,
+                                     11, nullptr, trouble);
+  std::printf("fringe of marker 0's colour at marker %d while 0 is hidden (15 frames): without the rule "
+              "%d swaps, RMS %.1f mm; with it %d swaps, RMS %.3f mm, recall %d of %d\n",
+              near, before.swaps, 1000 * before.rms_m, after.swaps, 1000 * after.rms_m,
+              after.eligible_tracked, after.eligible);
+  EXPECT_GE(before.swaps, 10);  // the failure is reproduced
+  EXPECT_EQ(after.swaps, 0);
+  EXPECT_LT(after.rms_m, 0.0015);
+  EXPECT_GE(after.eligible_tracked, 0.98 * after.eligible);
+}
+
+// The first frames show too few markers to be labelled; tracked backwards from the labelled
+// frame, they are not lost (offline; Track alone, as `live` uses it, loses them).
+TEST(ColourTrackerTest, FramesBeforeTheLabelledOneAreTrackedBackwards) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  const Motion motion = MakeMotion(16, 7);
+  Trouble trouble;
+  trouble.start_frames = 6;
+  trouble.start_drop = 0.55;  // most markers in fewer than two cameras: no labelling yet
+  ColourMarkerTracker* tracker = nullptr;
+  const TrackRun forward = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 60, 0.1, 2,
+                                       11, &tracker, trouble);
+  const long start = tracker->stats().start_frame;
+  delete tracker;
+  const TrackRun both = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 60, 0.1, 2, 11,
+                                    nullptr, trouble, {}, /*backward=*/true);
+  std::printf("labelled at frame %ld: forward only recall %d of %d (after the start); with the backward "
+              "pass %d of %d (all frames), %d swaps, RMS %.3f mm, %d values of markers in < 2 cameras\n",
+              start, forward.eligible_tracked, forward.eligible, both.eligible_tracked, both.eligible,
+              both.swaps, 1000 * both.rms_m, both.guessed);
+  ASSERT_GE(start, 3);
+  EXPECT_GT(both.eligible, forward.eligible);
+  EXPECT_GE(both.eligible_tracked, 0.97 * both.eligible);
+  EXPECT_EQ(both.swaps, 0);
+  EXPECT_EQ(both.guessed, 0);
+  EXPECT_LT(both.rms_m, 0.0015);
 }
 
 TEST(ColourTrackerTest, UniqueColoursNeedNoLayout) {
