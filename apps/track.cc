@@ -321,7 +321,7 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
             << st.start_second_residual_m << ")";
       if (backward_frames > 0)
         out << "; " << (backward_frames == 1 ? "frame 1" : "frames 1-" + std::to_string(backward_frames))
-            << " tracked backwards from it";
+            << " also tracked backwards (offline)";
       out << "\n";
     }
   }

@@ -465,17 +465,20 @@ void ColourMarkerTracker::LabelLateMarkers(const std::vector<std::vector<Point>>
       for (int j = 0; j < m; ++j)
         if (j != k && snapshot_valid_[k][j] && (*point_of_marker)[j] >= 0)
           near.emplace_back((snapshot_[k].col(j) - last_[k]).norm(), j);
-      if (near.size() < 3) continue;
-      std::sort(near.begin(), near.end());
-      near.resize(std::min<std::size_t>(near.size(), 6));
-      Eigen::Matrix3Xd a(3, near.size()), b(3, near.size());
-      for (std::size_t i = 0; i < near.size(); ++i) {
-        a.col(i) = snapshot_[k].col(near[i].second);
-        b.col(i) = current(near[i].second);
+      if (near.size() >= 3) {
+        std::sort(near.begin(), near.end());
+        near.resize(std::min<std::size_t>(near.size(), 6));
+        Eigen::Matrix3Xd a(3, near.size()), b(3, near.size());
+        for (std::size_t i = 0; i < near.size(); ++i) {
+          a.col(i) = snapshot_[k].col(near[i].second);
+          b.col(i) = current(near[i].second);
+        }
+        const Eigen::Matrix4d t = Eigen::umeyama(a, b, false);
+        take_nearest(k, t.topLeftCorner<3, 3>() * last_[k] + t.topRightCorner<3, 1>());
       }
-      const Eigen::Matrix4d t = Eigen::umeyama(a, b, false);
-      take_nearest(k, t.topLeftCorner<3, 3>() * last_[k] + t.topRightCorner<3, 1>());
-      continue;
+      // Not found there (its neighbours then may be limbs that moved otherwise): where the
+      // layout, fitted to this frame, puts it, as for a marker never seen.
+      if ((*point_of_marker)[k] >= 0 || layout_.cols() == 0) continue;
     }
     if (layout_.cols() == 0) {
       // Unique colours: a never-seen marker takes its colour's only point.
@@ -548,18 +551,52 @@ std::vector<FrameTriangulation> ColourMarkerTracker::TrackBackward(
     const std::vector<std::vector<FrameObservations>>& frames,
     const std::vector<FrameTriangulation>& tracked, double dt_s) const {
   const long start = stats_.start_frame;
-  if (!started_ || start <= 0) return {};
+  if (!started_ || start < 0) return {};
   if (static_cast<long>(frames.size()) < start || static_cast<long>(tracked.size()) <= start)
     ThrowInputError("colour tracker", "",
                     "the backward pass needs the detections of the frames before the labelled "
                     "frame " + std::to_string(start) + " and the tracked labelled frame");
+  const int m = static_cast<int>(marker_colour_.size());
+  auto count = [&](long f) {
+    return static_cast<int>(std::count(tracked[f].markers.valid.begin(), tracked[f].markers.valid.end(), true));
+  };
+  // The labelled frame may lack markers the forward pass found a few frames later (outliers of
+  // the layout fit, hidden ones): the pass starts from the frame with the most markers within
+  // kLookAhead frames of it (the first such), and adds, in the frames from the labelled one to
+  // that one, what the forward pass left missing.
+  constexpr long kLookAhead = 15;
+  const long last = std::min<long>({start + kLookAhead, static_cast<long>(tracked.size()) - 1,
+                                    static_cast<long>(frames.size()) - 1});
+  long from = start;
+  for (long f = start + 1; f <= last; ++f)
+    if (count(f) > count(from)) from = f;
+  if (from == 0) return {};
   ColourMarkerTracker back(rig_, marker_colour_, layout_, options_);
-  // Seeded by the labelled frame and the (up to) two after it, latest first: the constant-
-  // velocity prediction then runs backwards in time.
-  const long last_seed = std::min<long>(start + 2, static_cast<long>(tracked.size()) - 1);
-  for (long f = last_seed; f >= start; --f) back.Seed(tracked[f].markers, dt_s);
-  std::vector<FrameTriangulation> out(start);
-  for (long f = start - 1; f >= 0; --f) out[f] = back.Track(frames[f], dt_s);
+  // Seeded by that frame and the (up to) two after it, latest first: the constant-velocity
+  // prediction then runs backwards in time.
+  const long last_seed = std::min<long>(from + 2, static_cast<long>(tracked.size()) - 1);
+  for (long f = last_seed; f >= from; --f) back.Seed(tracked[f].markers, dt_s);
+  std::vector<FrameTriangulation> out(from);
+  for (long f = from - 1; f >= 0; --f) {
+    out[f] = back.Track(frames[f], dt_s);
+    if (f < start) continue;
+    // Merged: the forward pass's markers, and the backward pass's where it had none, unless
+    // that point is one the forward pass gave to another marker of its colour.
+    FrameTriangulation merged = tracked[f];
+    for (int k = 0; k < m; ++k) {
+      if (merged.markers.valid[k] || !out[f].markers.valid[k]) continue;
+      bool used = false;
+      for (int j = 0; j < m && !used; ++j)
+        used = merged.markers.valid[j] && marker_colour_[j] == marker_colour_[k] &&
+               (merged.markers.positions_m.col(j) - out[f].markers.positions_m.col(k)).norm() < 1e-6;
+      if (used) continue;
+      merged.markers.positions_m.col(k) = out[f].markers.positions_m.col(k);
+      merged.markers.valid[k] = true;
+      merged.markers.quality[k] = out[f].markers.quality[k];
+      merged.points[k] = out[f].points[k];
+    }
+    out[f] = std::move(merged);
+  }
   return out;
 }
 

@@ -7,8 +7,9 @@
 //     further cameras support a candidate with their detection of that colour nearest to its
 //     projection, if within max_pair_error_px;
 //  2. points: candidates taken greedily, most views first, then those near a tracked marker's
-//     predicted position (step 3, nearest first), then lowest reprojection error, each
-//     detection used once;
+//     predicted position (step 3, nearest first; only markers lost for less than
+//     max_prediction_frames: an older last position is stale), then lowest reprojection
+//     error, each detection used once;
 //     each kept point is refined by TriangulatePoint (robust, Ceres);
 //  3. identity: the points of a colour are assigned to that colour's markers by the optimal
 //     assignment to their predicted positions (constant velocity from the last two frames),
@@ -29,6 +30,13 @@
 //     the layout fit) where the layout, fitted to the frame's labelled markers, puts it. It
 //     takes the nearest free point of its colour within max_gate_m, if no other is within twice
 //     that distance.
+//     (A lost marker not found there is then looked for where the layout puts it.)
+//  6. one place, one colour: two markers of different colours closer than min_separation_m
+//     are one sphere and a colour fringe at its rim (a magenta sphere over brown skin has a
+//     red rim, a green one a lime rim; in two cameras the fringe triangulates at the sphere).
+//     A weak one (labelled late, or farther from its prediction than half its gate or than
+//     from the other point) is missing; two well predicted ones are both kept.
+// Offline, TrackBackward tracks the frames before the labelled one backwards in time.
 // A marker seen by fewer than two cameras, or whose point is outside its gate, is missing in
 // that frame: never guessed.
 #ifndef MESHSTEER_VISION_RECONSTRUCT_COLOUR_TRACKER_H_
@@ -84,12 +92,15 @@ class ColourMarkerTracker {
   FrameTriangulation Track(const std::vector<FrameObservations>& per_camera, double dt_s);
 
   // Offline only (this tracker is left as it is, so a causal caller is unaffected): the frames
-  // before the labelled one, tracked backwards in time from it, so that they are not lost.
-  // frames[f]: the detections given to Track for frame f (f = 0 .. start_frame at least);
-  // tracked[f]: what Track returned for frame f (those from start_frame on: up to three of them
-  // seed the backward motion); dt_s: the time between frames. Returns the results for frames
-  // 0 .. start_frame - 1, in forward order (empty if not started, or started at frame 0). The
-  // rules are Track's: a marker seen by fewer than two cameras is missing.
+  // before the labelled one, tracked backwards in time, so that they are not lost. The pass
+  // starts from the frame with the most markers among the labelled one and the 15 after it
+  // (markers found soon after the labelling are then known before it too), seeded by Track's
+  // results there; in the frames from the labelled one to that one, it only adds markers that
+  // Track left missing. frames[f]: the detections given to Track for frame f (all frames up to
+  // the labelled one at least); tracked[f]: what Track returned for frame f; dt_s: the time
+  // between frames. Returns new results for frames 0 .. F - 1 (F >= start_frame; empty if not
+  // started, or if frame 0 is labelled and has the most markers), to replace Track's. The rules are Track's: a marker seen
+  // by fewer than two cameras is missing.
   std::vector<FrameTriangulation> TrackBackward(const std::vector<std::vector<FrameObservations>>& frames,
                                                 const std::vector<FrameTriangulation>& tracked,
                                                 double dt_s) const;
