@@ -85,8 +85,8 @@ TEST_F(RunCommandTest, VideosToMeshWithinOneAndAHalfTimesTheExactMarkersError) {
   std::printf("calibration max %.1f mm, markers median %.3f mm, mesh RMS %.3f %% vs %.3f %% (ratio %.2f)\n",
               calib_mm, marker_median, tracked, exact, tracked / exact);
   // Measured (60 frames): cameras within 19.1 mm and 0.28 deg after the gauge is fixed, 3D
-  // markers median 13.3 mm (RMS 50 mm from a few wrong identities), mesh 2.66 % against
-  // 2.13 % from the exact markers: ratio 1.25 (issue 7: within 1.5).
+  // markers median 13.3 mm, RMS 16.4 mm (50 mm before colour fringes were told from spheres),
+  // mesh 2.30 % against 2.13 % from the exact markers: ratio 1.08 (issue 7: within 1.5).
   EXPECT_LT(calib_mm, 40.0);
   EXPECT_LT(marker_median, 20.0);
   EXPECT_LE(tracked, 1.5 * exact);
