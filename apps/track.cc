@@ -103,13 +103,36 @@ void WriteOverlay(int c, const CameraStream& s, const frontend::MarkerFrontEnd& 
   if (!why.empty()) problems->push_back(why);
 }
 
+// Per marker over the take, for the report: frames seen by 2+ cameras, tracked, views used and
+// the reprojection RMS summed.
+struct TrackCounts {
+  explicit TrackCounts(int num_markers)
+      : seen2(num_markers, 0), tracked(num_markers, 0), views_used(num_markers, 0),
+        rms_sum(num_markers, 0.0) {}
+  // sign -1 takes back a frame that is replaced.
+  void Add(const reconstruct::FrameTriangulation& ft, int sign) {
+    for (std::size_t m = 0; m < seen2.size(); ++m) {
+      const reconstruct::TriangulationResult& r = ft.points[m];
+      if (r.status == reconstruct::TriangulationStatus::kTooFewViews) continue;
+      seen2[m] += sign;
+      if (r.ok()) {
+        tracked[m] += sign;
+        rms_sum[m] += sign * r.rms_reprojection_px;
+        views_used[m] += sign * r.num_views_used;
+      }
+    }
+  }
+  std::vector<int> seen2, tracked, views_used;
+  std::vector<double> rms_sum;
+};
+
 // --refine-rig: the sequence adjustment of the take; when usable, writes the refined rig and
-// triangulates every frame with it (frames are replaced). Returns the report's lines.
+// triangulates every frame with it (frames and counts are replaced). Returns the report's lines.
 std::string RefineRig(const CameraRig& rig,
                       const std::vector<std::vector<FrameObservations>>& observations,
                       int num_markers, const TrackCommandOptions& options,
                       const reconstruct::TriangulationOptions& tri,
-                      std::vector<MarkerFrame>* frames) {
+                      std::vector<MarkerFrame>* frames, TrackCounts* counts) {
   std::ostringstream out;
   reconstruct::SequenceAdjustmentOptions o;
   o.num_threads = options.threads;
@@ -150,9 +173,13 @@ std::string RefineRig(const CameraRig& rig,
                     rig.cameras[1].name + " are the given rig's"
               : "orientations refined, positions the given rig's (--refine-positions: them too)")
       << "; the time offsets are reported, not applied to the triangulation)\n";
-  for (std::size_t f = 0; f < frames->size(); ++f)
-    (*frames)[f] =
-        reconstruct::TriangulateFrame(r.rig, observations[f], num_markers, tri).markers;
+  *counts = TrackCounts(num_markers);
+  for (std::size_t f = 0; f < frames->size(); ++f) {
+    reconstruct::FrameTriangulation ft =
+        reconstruct::TriangulateFrame(r.rig, observations[f], num_markers, tri);
+    counts->Add(ft, +1);
+    (*frames)[f] = std::move(ft.markers);
+  }
   return out.str();
 }
 
@@ -246,11 +273,14 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   // Only each frame's 3D markers are kept for the end (gap filling and smoothing need the whole
   // take): under 1 kB a frame for 16 markers, under 18 MB for 10 minutes at 30 Hz.
   std::vector<MarkerFrame> frames;
-  // --refine-rig: every frame's 2D marker observations (about 1.5 kB a frame for 16 markers in
-  // 3 cameras), for the sequence adjustment and the triangulation with the refined rig.
+  // Every frame's 2D marker observations (about 1.5 kB a frame for 16 markers in 3 cameras):
+  // with --refine-rig all of them (the sequence adjustment and the triangulation with the
+  // refined rig); for colour markers only the head of the take, up to 15 frames after the
+  // labelled one, with the full results there (the backward pass).
   std::vector<std::vector<FrameObservations>> observations;
-  std::vector<int> seen2(num_markers, 0), tracked(num_markers, 0), views_used(num_markers, 0);
-  std::vector<double> rms_sum(num_markers, 0.0);
+  std::vector<reconstruct::FrameTriangulation> head;
+  const reconstruct::ColourMarkerTracker* colour_tracker = fe->colour_tracker();
+  TrackCounts counts(num_markers);
   {
     ProgressBar bar("track");
     const int threads = std::min(options.threads, num_cameras);
@@ -260,7 +290,13 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       if (std::none_of(streams.begin(), streams.end(),
                        [](const CameraStream& s) { return s.alive; }))
         break;  // every source has ended
-      reconstruct::FrameTriangulation ft = fe->Reconstruct(1.0 / rate_hz);
+      std::vector<FrameObservations> per_camera;
+      for (int c = 0; c < num_cameras; ++c)
+        if (fe->last(c).has_frame) per_camera.push_back(fe->last(c).observations);
+      reconstruct::FrameTriangulation ft = fe->Reconstruct(per_camera, 1.0 / rate_hz);
+      const bool in_head = colour_tracker && (colour_tracker->stats().start_frame < 0 ||
+                                              f <= colour_tracker->stats().start_frame + 15);
+      if (!options.refine_rig.empty() || in_head) observations.push_back(std::move(per_camera));
       if (overlay_writer) {
         std::vector<std::vector<std::string>> problems(threads);
         ForEachCamera(threads, num_cameras, [&](int c, int t) {
@@ -270,32 +306,32 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
           for (const std::string& why : p)
             if (overlay_problems.size() < 5) overlay_problems.push_back(why);
       }
-      for (int m = 0; m < num_markers; ++m) {
-        const reconstruct::TriangulationResult& r = ft.points[m];
-        if (r.status == reconstruct::TriangulationStatus::kTooFewViews) continue;
-        ++seen2[m];
-        if (r.ok()) {
-          ++tracked[m];
-          rms_sum[m] += r.rms_reprojection_px;
-          views_used[m] += r.num_views_used;
-        }
-      }
+      counts.Add(ft, +1);
+      if (in_head) head.push_back(ft);
       frames.push_back(std::move(ft.markers));
-      if (!options.refine_rig.empty()) {
-        std::vector<FrameObservations> seen;
-        for (int c = 0; c < num_cameras; ++c)
-          if (fe->last(c).has_frame) seen.push_back(fe->last(c).observations);
-        observations.push_back(std::move(seen));
-      }
       const double fraction =
           expected_frames > 0 ? std::min(1.0, static_cast<double>(f + 1) / expected_frames) : 0.0;
       bar.Update(fraction, "frame " + std::to_string(f + 1));
     }
   }
 
+  // Colour markers: the frames before the labelled one are tracked backwards from it (offline
+  // only; `live` is causal and loses them).
+  int backward_frames = 0;
+  if (colour_tracker && !head.empty()) {
+    std::vector<reconstruct::FrameTriangulation> before =
+        colour_tracker->TrackBackward(observations, head, 1.0 / rate_hz);
+    backward_frames = static_cast<int>(before.size());
+    for (std::size_t f = 0; f < before.size(); ++f) {
+      counts.Add(head[f], -1);
+      counts.Add(before[f], +1);
+      frames[f] = std::move(before[f].markers);
+    }
+  }
+  head.clear();
   std::string refine_report;
   if (!options.refine_rig.empty())
-    refine_report = RefineRig(rig, observations, num_markers, options, tri, &frames);
+    refine_report = RefineRig(rig, observations, num_markers, options, tri, &frames, &counts);
 
   MarkerTrajectories trajectories(names, static_cast<int>(frames.size()), rate_hz);
   for (int f = 0; f < static_cast<int>(frames.size()); ++f)
@@ -359,7 +395,7 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       warnings.push_back(rig.cameras[c].name + " (" + s.source->name() +
                          ") saw no marker of the spec in " + std::to_string(n.frames) + " frames");
   }
-  if (const reconstruct::ColourMarkerTracker* colour_tracker = fe->colour_tracker()) {
+  if (colour_tracker) {
     const reconstruct::ColourTrackerStats& st = colour_tracker->stats();
     out << "colour tracking: " << st.points << " points from " << st.candidates
         << " epipolar pairs, " << st.assigned << " given to markers, " << st.unassigned
@@ -373,6 +409,9 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       if (st.start_second_residual_m > 0)
         out << " (layout fit RMS " << st.start_residual_m << ", next best labelling "
             << st.start_second_residual_m << ")";
+      if (backward_frames > 0)
+        out << "; " << (backward_frames == 1 ? "frame 1" : "frames 1-" + std::to_string(backward_frames))
+            << " also tracked backwards (offline)";
       out << "\n";
     }
   }
@@ -382,17 +421,17 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   double total_rms = 0.0;
   for (int m = 0; m < num_markers; ++m) {
     char line[160];
-    const double recall = seen2[m] ? 100.0 * tracked[m] / seen2[m] : 0.0;
+    const double recall = counts.seen2[m] ? 100.0 * counts.tracked[m] / counts.seen2[m] : 0.0;
     const std::string id =
         spec.spheres() ? spec.markers[m].colour : std::to_string(spec.markers[m].tag_id);
     std::snprintf(line, sizeof(line), "%-10s %6s  %6d  %7d  %5.1f%%  %5.2f  %13.3f\n",
-                  spec.markers[m].name.c_str(), id.c_str(), seen2[m], tracked[m],
-                  recall, tracked[m] ? static_cast<double>(views_used[m]) / tracked[m] : 0.0,
-                  tracked[m] ? rms_sum[m] / tracked[m] : 0.0);
+                  spec.markers[m].name.c_str(), id.c_str(), counts.seen2[m], counts.tracked[m],
+                  recall, counts.tracked[m] ? static_cast<double>(counts.views_used[m]) / counts.tracked[m] : 0.0,
+                  counts.tracked[m] ? counts.rms_sum[m] / counts.tracked[m] : 0.0);
     out << line;
-    total_seen += seen2[m];
-    total_tracked += tracked[m];
-    total_rms += rms_sum[m];
+    total_seen += counts.seen2[m];
+    total_tracked += counts.tracked[m];
+    total_rms += counts.rms_sum[m];
   }
   char summary[200];
   std::snprintf(summary, sizeof(summary),

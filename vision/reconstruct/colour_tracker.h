@@ -7,8 +7,9 @@
 //     further cameras support a candidate with their detection of that colour nearest to its
 //     projection, if within max_pair_error_px;
 //  2. points: candidates taken greedily, most views first, then those near a tracked marker's
-//     predicted position (step 3, nearest first), then lowest reprojection error, each
-//     detection used once;
+//     predicted position (step 3, nearest first; only markers lost for less than
+//     max_prediction_frames: an older last position is stale), then lowest reprojection
+//     error, each detection used once;
 //     each kept point is refined by TriangulatePoint (robust, Ceres);
 //  3. identity: the points of a colour are assigned to that colour's markers by the optimal
 //     assignment to their predicted positions (constant velocity from the last two frames),
@@ -29,6 +30,13 @@
 //     the layout fit) where the layout, fitted to the frame's labelled markers, puts it. It
 //     takes the nearest free point of its colour within max_gate_m, if no other is within twice
 //     that distance.
+//     (A lost marker not found there is then looked for where the layout puts it.)
+//  6. one place, one colour: two markers of different colours closer than min_separation_m
+//     are one sphere and a colour fringe at its rim (a magenta sphere over brown skin has a
+//     red rim, a green one a lime rim; in two cameras the fringe triangulates at the sphere).
+//     A weak one (labelled late, or farther from its prediction than half its gate or than
+//     from the other point) is missing; two well predicted ones are both kept.
+// Offline, TrackBackward tracks the frames before the labelled one backwards in time.
 // A marker seen by fewer than two cameras, or whose point is outside its gate, is missing in
 // that frame: never guessed.
 #ifndef MESHSTEER_VISION_RECONSTRUCT_COLOUR_TRACKER_H_
@@ -53,6 +61,8 @@ struct ColourTrackerOptions {
   int max_prediction_frames = 3;     // constant-velocity prediction only this long after a loss
   double min_start_fraction = 0.75;  // markers with a point needed to label the first frame
   double start_margin = 1.5;         // second-best labelling residual / best, at least
+  double min_separation_m = 0.08;    // markers of different colours are never closer than this
+                                     // (closer: one is a colour fringe of the other's sphere)
   TriangulationOptions triangulation;
   std::string Check() const;         // empty if valid, else what is wrong
 };
@@ -66,6 +76,7 @@ struct ColourTrackerStats {
   double start_residual_m = 0;   // RMS of the similarity fit at the start (over its inliers)
   int start_inliers = 0;         // markers labelled at the start
   double start_second_residual_m = 0;  // the second-best labelling's (0: unique colours)
+  long separation_conflicts = 0;  // markers of two colours at one place (the weaker one dropped)
 };
 
 class ColourMarkerTracker {
@@ -80,6 +91,20 @@ class ColourMarkerTracker {
   // (Observation2D::marker = colour id). dt_s: time since the previous call (> 0).
   FrameTriangulation Track(const std::vector<FrameObservations>& per_camera, double dt_s);
 
+  // Offline only (this tracker is left as it is, so a causal caller is unaffected): the frames
+  // before the labelled one, tracked backwards in time, so that they are not lost. The pass
+  // starts from the frame with the most markers among the labelled one and the 15 after it
+  // (markers found soon after the labelling are then known before it too), seeded by Track's
+  // results there; in the frames from the labelled one to that one, it only adds markers that
+  // Track left missing. frames[f]: the detections given to Track for frame f (all frames up to
+  // the labelled one at least); tracked[f]: what Track returned for frame f; dt_s: the time
+  // between frames. Returns new results for frames 0 .. F - 1 (F >= start_frame; empty if not
+  // started, or if frame 0 is labelled and has the most markers), to replace Track's. The rules are Track's: a marker seen
+  // by fewer than two cameras is missing.
+  std::vector<FrameTriangulation> TrackBackward(const std::vector<std::vector<FrameObservations>>& frames,
+                                                const std::vector<FrameTriangulation>& tracked,
+                                                double dt_s) const;
+
   const ColourTrackerStats& stats() const { return stats_; }
   bool started() const { return started_; }
 
@@ -92,6 +117,8 @@ class ColourMarkerTracker {
     int colour = -1;
     Eigen::Vector3d x = Eigen::Vector3d::Zero();
     double gate_m = 0.0;  // 0: no prediction
+    bool tracked = false;  // lost for less than max_prediction_frames (a constant-velocity
+                           // prediction; else only where it was last seen, which may be stale)
   };
   std::vector<Point> PointsOfColour(const std::vector<FrameObservations>& per_camera, int colour,
                                     const std::vector<Prediction>& predictions);
@@ -100,6 +127,12 @@ class ColourMarkerTracker {
   void LabelLateMarkers(const std::vector<std::vector<Point>>& points,
                         std::vector<int>* point_of_marker) const;
   int ColourIndex(int marker) const;
+  // Takes markers' known positions as this time step's (valid ones seen, the others not):
+  // the backward pass starts from the forward pass's labelled frames this way.
+  void Seed(const MarkerFrame& markers, double dt_s);
+  // Marker k seen now at x, elapsed seconds after it was last seen.
+  void Remember(int k, const Eigen::Vector3d& x, double elapsed);
+  void Snapshot(const std::vector<int>& seen_now, const Eigen::Matrix3Xd& positions);
 
   CameraRig rig_;
   std::vector<int> marker_colour_;
