@@ -77,20 +77,17 @@ class TrackCommandTest : public ::testing::Test {
     ASSERT_EQ(r.status, 0) << r.err;
     // The preset's cameras stand all round at 5.5 m, 120 deg apart: the flat cards face one
     // camera at a time (in these 3 frames only one marker is visible to two cameras). The same
-    // horse seen by 3 cameras on a 90 deg arc at 4 m: 21 marker-frames visible to two or more.
-    std::ofstream(dir_->path() / "arc.yaml")
-        << "preset: horse-trot-3cam\nframes: 3\ncameras:\n  azimuth_start_deg: 20\n"
-           "  azimuth_span_deg: 90\n  ring_radius_m: 4.0\n";
-    r = RunMeshsteer(dir_->path(),
-                     "synth --scene " + Q(dir_->path() / "arc.yaml") + " -o " + Q(Arc()));
-    ASSERT_EQ(r.status, 0) << r.err;
-    // The same arc for 24 frames, enough tag views for the sequence adjustment (--refine-rig).
-    std::ofstream(dir_->path() / "arc24.yaml")
-        << "preset: horse-trot-3cam\nframes: 24\ncameras:\n  azimuth_start_deg: 20\n"
-           "  azimuth_span_deg: 90\n  ring_radius_m: 4.0\n";
-    r = RunMeshsteer(dir_->path(),
-                     "synth --scene " + Q(dir_->path() / "arc24.yaml") + " -o " + Q(Arc24()));
-    ASSERT_EQ(r.status, 0) << r.err;
+    // horse seen by 3 cameras on a 90 deg arc at 4 m: 21 marker-frames visible to two or more;
+    // and the same arc for 24 frames, enough tag views for the sequence adjustment
+    // (--refine-rig).
+    for (const auto& [frames, scene] : {std::pair<int, fs::path>{3, Arc()}, {24, Arc24()}}) {
+      const fs::path yaml = scene.string() + ".yaml";
+      std::ofstream(yaml) << "preset: horse-trot-3cam\nframes: " << frames
+                          << "\ncameras:\n  azimuth_start_deg: 20\n  azimuth_span_deg: 90\n"
+                             "  ring_radius_m: 4.0\n";
+      r = RunMeshsteer(dir_->path(), "synth --scene " + Q(yaml) + " -o " + Q(scene));
+      ASSERT_EQ(r.status, 0) << r.err;
+    }
   }
   static void TearDownTestSuite() {
     delete dir_;
