@@ -137,19 +137,17 @@ std::string RefineRig(const CameraRig& rig,
   reconstruct::SequenceAdjustmentOptions o;
   o.num_threads = options.threads;
   o.refine_positions = options.refine_positions;
+  auto not_refined = [&](const std::string& why) {
+    return "warning: --refine-rig: the rig was not refined (" + why +
+           "); the markers were triangulated with " + options.rig + "\n";
+  };
   reconstruct::SequenceAdjustmentResult r;
   try {
     r = reconstruct::AdjustSequence(rig, observations, num_markers, o);
   } catch (const InputError& e) {
-    out << "warning: --refine-rig: the rig was not refined (" << e.what()
-        << "); the markers were triangulated with " << options.rig << "\n";
-    return out.str();
+    return not_refined(e.what());
   }
-  if (!r.usable) {
-    out << "warning: --refine-rig: the rig was not refined (" << r.message
-        << "); the markers were triangulated with " << options.rig << "\n";
-    return out.str();
-  }
+  if (!r.usable) return not_refined(r.message);
   WriteRig(options.refine_rig, r.rig);
   char line[200];
   std::snprintf(line, sizeof(line),
@@ -275,8 +273,8 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   std::vector<MarkerFrame> frames;
   // Every frame's 2D marker observations (about 1.5 kB a frame for 16 markers in 3 cameras):
   // with --refine-rig all of them (the sequence adjustment and the triangulation with the
-  // refined rig); for colour markers only the head of the take, up to 15 frames after the
-  // labelled one, with the full results there (the backward pass).
+  // refined rig); for colour markers only the head of the take that the backward pass reads,
+  // with the full results there (ColourMarkerTracker::BackwardPassFrames).
   std::vector<std::vector<FrameObservations>> observations;
   std::vector<reconstruct::FrameTriangulation> head;
   const reconstruct::ColourMarkerTracker* colour_tracker = fe->colour_tracker();
@@ -294,8 +292,8 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       for (int c = 0; c < num_cameras; ++c)
         if (fe->last(c).has_frame) per_camera.push_back(fe->last(c).observations);
       reconstruct::FrameTriangulation ft = fe->Reconstruct(per_camera, 1.0 / rate_hz);
-      const bool in_head = colour_tracker && (colour_tracker->stats().start_frame < 0 ||
-                                              f <= colour_tracker->stats().start_frame + 15);
+      const bool in_head = colour_tracker && (colour_tracker->BackwardPassFrames() < 0 ||
+                                              f < colour_tracker->BackwardPassFrames());
       if (!options.refine_rig.empty() || in_head) observations.push_back(std::move(per_camera));
       if (overlay_writer) {
         std::vector<std::vector<std::string>> problems(threads);

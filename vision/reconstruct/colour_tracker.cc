@@ -562,10 +562,9 @@ std::vector<FrameTriangulation> ColourMarkerTracker::TrackBackward(
   };
   // The labelled frame may lack markers the forward pass found a few frames later (outliers of
   // the layout fit, hidden ones): the pass starts from the frame with the most markers within
-  // kLookAhead frames of it (the first such), and adds, in the frames from the labelled one to
-  // that one, what the forward pass left missing.
-  constexpr long kLookAhead = 15;
-  const long last = std::min<long>({start + kLookAhead, static_cast<long>(tracked.size()) - 1,
+  // kBackwardLookAhead frames of it (the first such), and adds, in the frames from the labelled
+  // one to that one, what the forward pass left missing.
+  const long last = std::min<long>({start + kBackwardLookAhead, static_cast<long>(tracked.size()) - 1,
                                     static_cast<long>(frames.size()) - 1});
   long from = start;
   for (long f = start + 1; f <= last; ++f)

@@ -93,7 +93,8 @@ class ColourMarkerTracker {
 
   // Offline only (this tracker is left as it is, so a causal caller is unaffected): the frames
   // before the labelled one, tracked backwards in time, so that they are not lost. The pass
-  // starts from the frame with the most markers among the labelled one and the 15 after it
+  // starts from the frame with the most markers among the labelled one and the
+  // kBackwardLookAhead after it
   // (markers found soon after the labelling are then known before it too), seeded by Track's
   // results there; in the frames from the labelled one to that one, it only adds markers that
   // Track left missing. frames[f]: the detections given to Track for frame f (all frames up to
@@ -104,6 +105,15 @@ class ColourMarkerTracker {
   std::vector<FrameTriangulation> TrackBackward(const std::vector<std::vector<FrameObservations>>& frames,
                                                 const std::vector<FrameTriangulation>& tracked,
                                                 double dt_s) const;
+
+  // How far past the labelled frame TrackBackward looks for its start (frames).
+  static constexpr long kBackwardLookAhead = 15;
+  // How many leading frames TrackBackward reads (frames and tracked 0 .. this - 1: the labelled
+  // one, the look-ahead and the seeds after it); -1 before the labelling. A caller may keep
+  // only these.
+  long BackwardPassFrames() const {
+    return stats_.start_frame < 0 ? -1 : stats_.start_frame + kBackwardLookAhead + 3;
+  }
 
   const ColourTrackerStats& stats() const { return stats_; }
   bool started() const { return started_; }
