@@ -207,6 +207,8 @@ struct LiveOptions {
   int max_frames = 0;                // 0 = all
   bool tracking_mode = true;         // AprilTag tracking windows between full searches (the
   int full_search_interval = 3;      // budget of 3 cameras at 30 frames/s on 2 cores needs them)
+  bool full_search_on_loss = false;  // also search whole frames when a tracked tag is lost
+  bool stagger_full_searches = false;  // the cameras' full searches in turn
   double decimate = 1.0;
   std::string markers_out;           // also write the tracked markers (.c3d/.trc/.csv)
   std::string stats_out;             // the figures as JSON

@@ -74,7 +74,9 @@ struct CameraResult {
   double timestamp_s = 0.0;       // on the common clock (files: the video's, over loops)
   Clock::time_point arrival;
   FrameObservations observations;
+  double read_ms = 0.0;    // arrival -> the frame decoded (files with --realtime: reading and decoding)
   double detect_ms = 0.0;
+  double done_ms = 0.0;    // arrival -> detections ready
 };
 
 // One camera's thread. Lock step: the main thread asks every camera for frame `requested`
@@ -255,9 +257,11 @@ void ReadCamera(int c, CameraThread* cam, Shared* shared, frontend::MarkerFrontE
         // one take; container timestamps of some AVIs repeat). Devices: the kernel's.
         result.timestamp_s = cam->device ? frame.timestamp_s : want / cam->rate_hz;
         result.seq = want;
+        result.read_ms = Ms(Clock::now() - result.arrival);
         const frontend::CameraFrameResult& r = fe->Detect(c, frame.view(), want, result.timestamp_s);
         result.observations = r.observations;
         result.detect_ms = r.detect_ms;
+        result.done_ms = Ms(Clock::now() - result.arrival);
         if (view && view->WantsCameraImage(c) &&
             Clock::now() - last_image > std::chrono::milliseconds(200)) {
           view->PublishCameraImage(c, CameraJpeg(frame, r.observations, fe->spec()));
@@ -353,6 +357,8 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
   fe_options.decimate = options.decimate;
   fe_options.tracking_mode = options.tracking_mode;
   fe_options.full_search_interval = options.full_search_interval;
+  fe_options.full_search_on_loss = options.full_search_on_loss;
+  fe_options.stagger_full_searches = options.stagger_full_searches;
   frontend::MarkerFrontEnd fe(
       rig, spec,
       spec.spheres() ? ReferenceLayout(options.reference.empty() ? options.model : options.reference,
@@ -403,7 +409,8 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
 
   LiveFill fill(model, 30);
   SynthesisState state;
-  std::vector<double> latency_ms, marker_latency_ms, detect_ms, reconstruct_ms, synth_ms, spread_ms;
+  std::vector<double> latency_ms, marker_latency_ms, read_ms, detect_ms, ready_ms, reconstruct_ms,
+      synth_ms, spread_ms;
   std::int64_t sets = 0, meshes = 0, waiting_sets = 0, filled_values = 0, tracked_values = 0;
   std::int64_t skipped_sets = 0;
   Clock::time_point first_mesh, last_mesh, last_report = Clock::now(), last_stats;
@@ -414,15 +421,18 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
   auto process = [&](std::vector<CameraResult>& results) {
     std::vector<FrameObservations> per_camera;
     Clock::time_point arrival = Clock::time_point::max();
-    double t_min = INFINITY, t_max = -INFINITY;
+    double t_min = INFINITY, t_max = -INFINITY, ready = 0.0;
     for (CameraResult& r : results) {
       per_camera.push_back(std::move(r.observations));
       arrival = std::min(arrival, r.arrival);
+      read_ms.push_back(r.read_ms);
       detect_ms.push_back(r.detect_ms);
+      ready = std::max(ready, r.done_ms);
       t_min = std::min(t_min, r.timestamp_s);
       t_max = std::max(t_max, r.timestamp_s);
     }
     spread_ms.push_back(1000.0 * (t_max - t_min));
+    ready_ms.push_back(ready);
     const double t = 0.5 * (t_min + t_max);
     const double dt = std::isfinite(last_timestamp) && t > last_timestamp ? t - last_timestamp
                                                                           : 1.0 / rate_hz;
@@ -628,18 +638,21 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
                 Percentile(marker_latency_ms, 0.5), Percentile(marker_latency_ms, 0.95));
   out << line;
   std::snprintf(line, sizeof(line),
-                "stages (median): detection %.1f ms per camera frame, triangulation %.2f ms, "
+                "stages (median): reading %.1f ms and detection %.1f ms per camera frame, every "
+                "camera's detections %.1f ms after arrival, triangulation %.2f ms, "
                 "synthesis %.1f ms; cameras' frames at most %.1f ms apart\n",
-                Percentile(detect_ms, 0.5), Percentile(reconstruct_ms, 0.5),
+                Percentile(read_ms, 0.5), Percentile(detect_ms, 0.5), Percentile(ready_ms, 0.5),
+                Percentile(reconstruct_ms, 0.5),
                 Percentile(synth_ms, 0.5), Percentile(spread_ms, 1.0));
   out << line;
   if (skipped_sets > 0)
     out << skipped_sets << " frames skipped: the pipeline fell behind real time and went on "
                            "with the newest frame due\n";
-  out << "camera   frames  dropped\n";
+  out << "camera   frames  dropped  full searches\n";
   for (int c = 0; c < num_cameras; ++c) {
-    std::snprintf(line, sizeof(line), "%-8s %6lld  %7lld\n", rig.cameras[c].name.c_str(),
-                  static_cast<long long>(cams[c].frames), static_cast<long long>(cams[c].dropped));
+    std::snprintf(line, sizeof(line), "%-8s %6lld  %7lld  %13lld\n", rig.cameras[c].name.c_str(),
+                  static_cast<long long>(cams[c].frames), static_cast<long long>(cams[c].dropped),
+                  static_cast<long long>(fe.counts(c).full_searches));
     out << line;
   }
   out << "markers: " << tracked_values << " values tracked, " << filled_values

@@ -454,6 +454,12 @@ int main(int argc, char** argv) {
                        "with --tracking-windows: search the whole frame every N frames")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
+  live_cmd->add_flag("--full-search-on-loss", live.full_search_on_loss,
+                     "with --tracking-windows: search the whole frame at once when a tracked tag "
+                     "is lost or none is tracked (more tags, about twice the median latency)");
+  live_cmd->add_flag("--stagger-full-searches", live.stagger_full_searches,
+                     "with --tracking-windows: the cameras take their full searches in turn, one "
+                     "camera a frame (a steadier latency, a higher median, fewer tags)");
   live_cmd->add_option("--decimate", live.decimate, "libapriltag quad decimation for full searches")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 8.0));

@@ -29,6 +29,7 @@ struct CameraState {
   // Tracking mode: the spec tags of the last two frames (id -> corners).
   std::map<int, Corners> last, before_last;
   int frames_since_full = 0;
+  bool searched = false;  // a first full search was made
 };
 
 }  // namespace
@@ -45,8 +46,13 @@ struct MarkerFrontEnd::Impl {
     CameraFrameResult& r = s->result;
     detect::TagDetectionResult found;
     bool full = true;
-    if (options.tracking_mode && !s->last.empty() &&
-        s->frames_since_full + 1 < options.full_search_interval) {
+    const bool first = !s->searched;
+    const bool scheduled = first || s->frames_since_full + 1 >= options.full_search_interval;
+    if (options.tracking_mode && !scheduled && s->last.empty()) {
+      // Nothing to track: search the whole frame now, or (full_search_on_loss == false) wait for
+      // the next scheduled full search.
+      full = options.full_search_on_loss;
+    } else if (options.tracking_mode && !scheduled) {
       std::vector<detect::TagPrediction> predictions;
       for (const auto& [id, corners] : s->last) {
         detect::TagPrediction p;
@@ -60,11 +66,16 @@ struct MarkerFrontEnd::Impl {
       found = s->tags->Track(image, predictions, &camera);
       int spec_tags = 0;
       for (const detect::TagDetection& t : found.tags) spec_tags += spec.FindTag(t.id) ? 1 : 0;
-      full = spec_tags < static_cast<int>(s->last.size());
+      full = options.full_search_on_loss && spec_tags < static_cast<int>(s->last.size());
     }
     if (full) found = s->tags->Detect(image, &camera);
+    s->searched = true;
     r.full_search = full;
     s->frames_since_full = full ? 0 : s->frames_since_full + 1;
+    // Staggered schedules: camera c's second full search comes c * interval / cameras frames
+    // later than camera 0's, so that the cameras take their full searches in turn.
+    if (full && first && options.stagger_full_searches)
+      s->frames_since_full = -(c * options.full_search_interval) / static_cast<int>(cameras.size());
     if (full) ++s->counts.full_searches;
     s->before_last = std::move(s->last);
     s->last.clear();

@@ -39,10 +39,18 @@ struct FrontEndOptions {
   reconstruct::TriangulationOptions triangulation;
   // AprilTag tracking mode: after a full-frame search, the next frames search only windows around
   // the tags found in the previous frame, at full resolution (vision/detect/apriltag_detector.h);
-  // a full frame is searched again every `full_search_interval` frames and whenever the
-  // windows found fewer spec tags than the frame before (a tag lost or a new one may appear).
+  // a full frame is searched again every `full_search_interval` frames and, with
+  // full_search_on_loss, whenever the windows found fewer spec tags than the frame before (a tag
+  // lost or a new one may appear) or there is no tag to track. Without it a lost tag, or a tag
+  // turning into view, waits for the next scheduled full search: the cost of a frame is then
+  // bounded (live's latency budget), at the price of up to full_search_interval - 1 frames of
+  // delay before such a tag is seen.
   bool tracking_mode = false;
   int full_search_interval = 10;
+  bool full_search_on_loss = true;
+  // The cameras' scheduled full searches in turn (camera c's shifted by c * interval / cameras
+  // frames), not all in the same frame: a frame set's cost is then nearly the same every frame.
+  bool stagger_full_searches = false;
 
   std::string Check() const;  // empty if valid, else what is wrong
 };

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <vector>
@@ -48,6 +49,7 @@ class MarkerFrontEndTest : public ::testing::Test {
     int wrong = 0;     // values farther than 2 cm
     std::int64_t full_searches = 0;
     std::int64_t frames = 0;
+    int max_full_per_frame = 0;  // most cameras searching whole in one frame (after the first)
   };
 
   static Accuracy Track(const FrontEndOptions& options) {
@@ -70,6 +72,9 @@ class MarkerFrontEndTest : public ::testing::Test {
         }
         fe.Detect(c, frame.view(), frame.index, frame.timestamp_s);
       }
+      int full_now = 0;
+      for (int c = 0; c < rig.num_cameras(); ++c) full_now += fe.last(c).full_search ? 1 : 0;
+      if (f > 0) a.max_full_per_frame = std::max(a.max_full_per_frame, full_now);
       const reconstruct::FrameTriangulation t = fe.Reconstruct(1.0 / 30);
       for (int m = 0; m < fe.num_markers(); ++m) {
         if (!t.markers.valid[m]) continue;
@@ -133,6 +138,44 @@ TEST_F(MarkerFrontEndTest, TrackingWindowsAreAsAccurateButMissCardsTurningIntoVi
   EXPECT_LE(c.tracked, b.tracked);
 }
 
+// Live's bounded-cost windows: without full_search_on_loss the whole frame is searched only on
+// schedule (exactly every third frame per camera here), and staggered schedules spread those
+// searches over the cameras (one camera a frame). Measured (24 frames, 3 cameras): full
+// searches on loss 52 values in 32 of 72 frames searched whole; on schedule only 49 values in
+// 24; staggered 42 in 24 (a card turning into view is seen by a second camera only at that
+// camera's next full search); RMS 0.46-0.57 mm, none wrong.
+TEST_F(MarkerFrontEndTest, WindowsOnScheduleBoundTheCostOfAFrame) {
+  FrontEndOptions o;
+  o.tracking_mode = true;
+  o.full_search_interval = 3;
+  const Accuracy on_loss = Track(o);
+  o.full_search_on_loss = false;
+  const Accuracy scheduled = Track(o);
+  o.stagger_full_searches = true;
+  const Accuracy staggered = Track(o);
+  std::printf("full search on loss: %d values, %lld of %lld frames searched whole; on schedule: "
+              "%d values, %lld; staggered: %d values, %lld, at most %d cameras a frame (not "
+              "staggered: %d); RMS %.2f / %.2f / %.2f mm\n",
+              on_loss.tracked, static_cast<long long>(on_loss.full_searches),
+              static_cast<long long>(on_loss.frames), scheduled.tracked,
+              static_cast<long long>(scheduled.full_searches), staggered.tracked,
+              static_cast<long long>(staggered.full_searches), staggered.max_full_per_frame,
+              scheduled.max_full_per_frame, on_loss.rms_mm, scheduled.rms_mm, staggered.rms_mm);
+  // 24 frames, interval 3: frames 0, 3, ..., 21 of each camera, 8 x 3 cameras.
+  EXPECT_EQ(scheduled.full_searches, 24);
+  EXPECT_EQ(scheduled.max_full_per_frame, 3);
+  // Staggered: camera c's searches at frames 0 (all), then 3 + c, 6 + c, ...: one camera a
+  // frame, 8 each.
+  EXPECT_EQ(staggered.max_full_per_frame, 1);
+  EXPECT_EQ(staggered.full_searches, 24);
+  EXPECT_GT(on_loss.full_searches, scheduled.full_searches);
+  for (const Accuracy* a : {&on_loss, &scheduled, &staggered}) {
+    EXPECT_EQ(a->wrong, 0);
+    EXPECT_GT(a->tracked, 0.75 * on_loss.tracked);
+    EXPECT_LT(a->rms_mm, 3.0);
+  }
+}
+
 TEST_F(MarkerFrontEndTest, AFrameOfTheWrongSizeIsRefusedAndASkippedCameraGivesNoView) {
   const CameraRig rig = ReadRig((Scene() / "rig.yaml").string());
   const reconstruct::TrackingSpec spec =
@@ -169,6 +212,7 @@ TEST(FrontEndOptions, BadValuesAreNamed) {
   o = FrontEndOptions();
   o.full_search_interval = 0;
   EXPECT_NE(o.Check().find("full_search_interval"), std::string::npos);
+
 }
 
 }  // namespace
