@@ -79,22 +79,70 @@ std::string ColourMarkerDetectorOptions::Check() const {
 
 struct ColourMarkerDetector::Impl {
   ColourMarkerDetectorOptions options;
-  cv::Mat bgr, hsv, mask, labels, stats, centroids;
+  cv::Mat bgr, hsv, bits, mask, labels, stats, centroids;
+  std::vector<cv::Rect> boxes;  // per colour: the bounding box of its thresholded pixels
+  cv::Point origin;             // of `labels` (the current colour's box) in the image
 
-  void DetectColour(const ColourRange& range, const Camera* camera, ColourMarkerResult* result) {
-    // Threshold.
-    mask.create(hsv.rows, hsv.cols, CV_8UC1);
-    const int smin = static_cast<int>(std::ceil(range.min_saturation * 255.0));
-    const int vmin = static_cast<int>(std::ceil(range.min_value * 255.0));
-    for (int y = 0; y < hsv.rows; ++y) {
-      const std::uint8_t* p = hsv.ptr<std::uint8_t>(y);
-      std::uint8_t* m = mask.ptr<std::uint8_t>(y);
-      for (int x = 0; x < hsv.cols; ++x, p += 3) {
-        double dh = std::abs(2.0 * p[0] - range.hue_deg);
+  // Thresholds colours [first, first + count) (count <= 8) in one pass over the HSV image: bit
+  // c - first of `bits` is set where colour c's thresholds pass. Exactly the test
+  //   |2 H - hue_deg| (wrapped) <= hue_tolerance_deg, S >= ceil(255 min_saturation),
+  //   V >= ceil(255 min_value)
+  // through per-channel tables; also records each colour's bounding box.
+  void Classify(int first, int count) {
+    std::uint8_t hue_bits[256] = {}, sat_bits[256] = {}, val_bits[256] = {};
+    for (int i = 0; i < count; ++i) {
+      const ColourRange& range = options.colours[static_cast<std::size_t>(first + i)];
+      const std::uint8_t bit = static_cast<std::uint8_t>(1u << i);
+      const int smin = static_cast<int>(std::ceil(range.min_saturation * 255.0));
+      const int vmin = static_cast<int>(std::ceil(range.min_value * 255.0));
+      for (int v = 0; v < 256; ++v) {
+        double dh = std::abs(2.0 * v - range.hue_deg);
         dh = std::min(dh, 360.0 - dh);
-        m[x] = (dh <= range.hue_tolerance_deg && p[1] >= smin && p[2] >= vmin) ? 255 : 0;
+        if (dh <= range.hue_tolerance_deg) hue_bits[v] |= bit;
+        if (v >= smin) sat_bits[v] |= bit;
+        if (v >= vmin) val_bits[v] |= bit;
       }
     }
+    bits.create(hsv.rows, hsv.cols, CV_8UC1);
+    std::vector<int> x0(8, hsv.cols), x1(8, -1), y0(8, hsv.rows), y1(8, -1);
+    for (int y = 0; y < hsv.rows; ++y) {
+      const std::uint8_t* p = hsv.ptr<std::uint8_t>(y);
+      std::uint8_t* m = bits.ptr<std::uint8_t>(y);
+      for (int x = 0; x < hsv.cols; ++x, p += 3) {
+        unsigned b = hue_bits[p[0]] & sat_bits[p[1]] & val_bits[p[2]];
+        m[x] = static_cast<std::uint8_t>(b);
+        while (b) {
+          const int i = __builtin_ctz(b);
+          b &= b - 1;
+          x0[i] = std::min(x0[i], x);
+          x1[i] = std::max(x1[i], x);
+          y0[i] = std::min(y0[i], y);
+          y1[i] = y;
+        }
+      }
+    }
+    for (int i = 0; i < count; ++i) {
+      boxes[static_cast<std::size_t>(first + i)] =
+          x1[i] < 0 ? cv::Rect() : cv::Rect(x0[i], y0[i], x1[i] - x0[i] + 1, y1[i] - y0[i] + 1);
+    }
+  }
+
+  // The component label at image pixel (x, y) of the current colour (0: none).
+  int LabelAt(int x, int y) const {
+    x -= origin.x;
+    y -= origin.y;
+    if (x < 0 || y < 0 || x >= labels.cols || y >= labels.rows) return 0;
+    return labels.at<int>(y, x);
+  }
+
+  void DetectColour(int colour, const Camera* camera, ColourMarkerResult* result) {
+    const ColourRange& range = options.colours[static_cast<std::size_t>(colour)];
+    // Threshold (Classify), within the colour's bounding box: its components are the same as
+    // in the whole image, in the same order.
+    const cv::Rect box = boxes[static_cast<std::size_t>(colour)];
+    if (box.empty()) return;
+    cv::compare(bits(box) & cv::Scalar(1u << (colour % 8)), 0, mask, cv::CMP_NE);
+    origin = box.tl();
     const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
     const Eigen::Vector3d dir = ChromaDirection(range.hue_deg);
     const int pad = 6;
@@ -104,12 +152,17 @@ struct ColourMarkerDetector::Impl {
         ++result->num_rejected_size;
         continue;
       }
-      const int x0 = std::max(0, stats.at<int>(k, cv::CC_STAT_LEFT) - pad);
-      const int y0 = std::max(0, stats.at<int>(k, cv::CC_STAT_TOP) - pad);
-      const int x1 = std::min(bgr.cols, stats.at<int>(k, cv::CC_STAT_LEFT) + stats.at<int>(k, cv::CC_STAT_WIDTH) + pad);
-      const int y1 = std::min(bgr.rows, stats.at<int>(k, cv::CC_STAT_TOP) + stats.at<int>(k, cv::CC_STAT_HEIGHT) + pad);
+      const int left = origin.x + stats.at<int>(k, cv::CC_STAT_LEFT);
+      const int top = origin.y + stats.at<int>(k, cv::CC_STAT_TOP);
+      const int x0 = std::max(0, left - pad);
+      const int y0 = std::max(0, top - pad);
+      const int x1 = std::min(bgr.cols, left + stats.at<int>(k, cv::CC_STAT_WIDTH) + pad);
+      const int y1 = std::min(bgr.rows, top + stats.at<int>(k, cv::CC_STAT_HEIGHT) + pad);
       const cv::Rect roi(x0, y0, x1 - x0, y1 - y0);
-      const cv::Mat comp = (labels(roi) == k);  // 255 inside
+      cv::Mat comp(roi.size(), CV_8UC1);  // 255 inside
+      for (int y = 0; y < roi.height; ++y)
+        for (int x = 0; x < roi.width; ++x)
+          comp.at<std::uint8_t>(y, x) = LabelAt(x0 + x, y0 + y) == k ? 255 : 0;
       cv::Mat weights(roi.size(), CV_64F, cv::Scalar(0));
       if (options.coverage_weighted) {
         cv::Mat score(roi.size(), CV_64F), grey(roi.size(), CV_64F);
@@ -135,12 +188,12 @@ struct ColourMarkerDetector::Impl {
           for (int x = 0; x < roi.width; ++x) {
             const double s = score.at<double>(y, x);
             if (ring_outer.at<std::uint8_t>(y, x) && !ring_inner.at<std::uint8_t>(y, x) &&
-                labels.at<int>(y0 + y, x0 + x) != k) {
+                LabelAt(x0 + x, y0 + y) != k) {
               ring.push_back(s);
               ring_grey.push_back(grey.at<double>(y, x));
             }
             if (ring_inner.at<std::uint8_t>(y, x) && !band_outer.at<std::uint8_t>(y, x) &&
-                labels.at<int>(y0 + y, x0 + x) != k) {
+                LabelAt(x0 + x, y0 + y) != k) {
               ring_mask.at<std::uint8_t>(y, x) = 1;  // 3 px outside: the nearest background
             }
             if (inner.at<std::uint8_t>(y, x)) {
@@ -168,7 +221,8 @@ struct ColourMarkerDetector::Impl {
           unmix = hi - lo > options.shading_spread * hi &&
                   unmix_denom >= std::max(options.min_unmix_contrast_dn, 0.25 * (s_inner_all - s_bg));
         }
-        const Eigen::Vector2d blob_centre(centroids.at<double>(k, 0) - x0, centroids.at<double>(k, 1) - y0);
+        const Eigen::Vector2d blob_centre(origin.x + centroids.at<double>(k, 0) - x0,
+                                          origin.y + centroids.at<double>(k, 1) - y0);
         // Local interior reference: mean interior score within a 7 x 7 window.
         cv::Mat inner_f, inner_score, sum_score, sum_count;
         inner.convertTo(inner_f, CV_64F, 1.0 / 255.0);
@@ -182,7 +236,7 @@ struct ColourMarkerDetector::Impl {
             if (inner.at<std::uint8_t>(y, x)) {
               weights.at<double>(y, x) = 1.0;
             } else if (band_outer.at<std::uint8_t>(y, x)) {
-              const int other = labels.at<int>(y0 + y, x0 + x);
+              const int other = LabelAt(x0 + x, y0 + y);
               if (other != 0 && other != k) continue;  // another blob of this colour
               if (unmix) {
                 // The background behind this pixel: the nearest ring pixels (3 x 3) outwards
@@ -320,7 +374,12 @@ ColourMarkerResult ColourMarkerDetector::Detect(const ImageView& image, const Ca
   else impl_->bgr = in;
   cv::cvtColor(impl_->bgr, impl_->hsv, cv::COLOR_BGR2HSV);
   ColourMarkerResult result;
-  for (const ColourRange& range : impl_->options.colours) impl_->DetectColour(range, camera, &result);
+  const int num_colours = static_cast<int>(impl_->options.colours.size());
+  impl_->boxes.assign(impl_->options.colours.size(), cv::Rect());
+  for (int first = 0; first < num_colours; first += 8) {
+    impl_->Classify(first, std::min(8, num_colours - first));
+    for (int c = first; c < std::min(first + 8, num_colours); ++c) impl_->DetectColour(c, camera, &result);
+  }
   impl_->bgr.release();  // may alias the caller's pixels
   std::sort(result.markers.begin(), result.markers.end(),
             [](const ColourMarkerDetection& a, const ColourMarkerDetection& b) {
