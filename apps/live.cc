@@ -658,6 +658,8 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
   out << "markers: " << tracked_values << " values tracked, " << filled_values
       << " filled from their neighbours for synthesis";
   if (waiting_sets > 0) out << "; " << waiting_sets << " frames without a mesh (markers not yet seen)";
+  if (const reconstruct::ColourMarkerTracker* ct = fe.colour_tracker(); ct && ct->stats().relabelled > 0)
+    out << "; colour identities lost and labelled afresh " << ct->stats().relabelled << " times";
   out << "\n";
   if (view) {
     const DisplayStats d = view->display_stats();

@@ -410,6 +410,9 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       if (backward_frames > 0)
         out << "; " << (backward_frames == 1 ? "frame 1" : "frames 1-" + std::to_string(backward_frames))
             << " also tracked backwards (offline)";
+      if (st.relabelled > 0)
+        out << "; identities lost and labelled afresh " << st.relabelled
+            << (st.relabelled == 1 ? " time" : " times");
       out << "\n";
     }
   }

@@ -115,6 +115,7 @@ std::string ColourTrackerOptions::Check() const {
   if (!(min_start_fraction > 0 && min_start_fraction <= 1)) return "min_start_fraction must be in (0, 1]";
   if (!(start_margin >= 1)) return "start_margin must be >= 1";
   if (!(min_separation_m >= 0)) return "min_separation_m must be >= 0";
+  if (relabel_after_frames < 0) return "relabel_after_frames must be >= 0";
   return triangulation.Check();
 }
 
@@ -144,6 +145,53 @@ ColourMarkerTracker::ColourMarkerTracker(const CameraRig& rig, std::vector<int> 
   }
   for (int c : marker_colour_)
     colour_index_.push_back(static_cast<int>(std::lower_bound(colours_.begin(), colours_.end(), c) - colours_.begin()));
+  ForgetMarkers();
+  // The layout's RMS radius (about its centre), for the inlier tolerance of layout fits.
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (Eigen::Index k = 0; k < layout_.cols(); ++k)
+    if (layout_.col(k).allFinite()) {
+      centre += layout_.col(k);
+      ++n;
+    }
+  centre /= std::max(n, 1);
+  for (Eigen::Index k = 0; k < layout_.cols(); ++k)
+    if (layout_.col(k).allFinite()) layout_radius_ += (layout_.col(k) - centre).squaredNorm();
+  layout_radius_ = std::sqrt(layout_radius_ / std::max(n, 1));
+}
+
+int ColourMarkerTracker::LayoutInliers(const std::vector<std::vector<Point>>& points,
+                                       const std::vector<int>& point_of_marker) const {
+  std::vector<int> ks;
+  for (int k = 0; k < static_cast<int>(point_of_marker.size()); ++k)
+    if (point_of_marker[k] >= 0 && layout_.col(k).allFinite()) ks.push_back(k);
+  std::vector<char> keep(ks.size(), 1);
+  int count = 0;
+  // Fit on all, then on those within 2 tau, then count those within tau.
+  for (int round = 0; round < 3; ++round) {
+    std::vector<Eigen::Vector3d> ref, pts;
+    for (std::size_t i = 0; i < ks.size(); ++i)
+      if (keep[i]) {
+        ref.push_back(layout_.col(ks[i]));
+        pts.push_back(points[ColourIndex(ks[i])][point_of_marker[ks[i]]].x);
+      }
+    double residual = 0;
+    const Eigen::Matrix4d t = SimilarityFit(ref, pts, &residual);
+    if (!(residual < kInf)) return count;
+    const double tau = (round == 0 ? 2.0 : 1.0) * 0.15 * layout_radius_ * t.topLeftCorner<3, 3>().col(0).norm();
+    count = 0;
+    for (std::size_t i = 0; i < ks.size(); ++i) {
+      const int k = ks[i];
+      const Eigen::Vector3d x = t.topLeftCorner<3, 3>() * layout_.col(k) + t.topRightCorner<3, 1>();
+      keep[i] = (points[ColourIndex(k)][point_of_marker[k]].x - x).norm() <= tau;
+      count += keep[i];
+    }
+  }
+  return count;
+}
+
+void ColourMarkerTracker::ForgetMarkers() {
+  const std::size_t m = marker_colour_.size();
   last_.assign(m, Eigen::Vector3d::Zero());
   before_last_ = last_;
   since_last_s_.assign(m, 0.0);
@@ -151,7 +199,7 @@ ColourMarkerTracker::ColourMarkerTracker(const CameraRig& rig, std::vector<int> 
   frames_lost_.assign(m, 0);
   seen_once_.assign(m, false);
   seen_twice_.assign(m, false);
-  snapshot_.assign(m, Eigen::Matrix3Xd::Zero(3, m));
+  snapshot_.assign(m, Eigen::Matrix3Xd::Zero(3, static_cast<Eigen::Index>(m)));
   snapshot_valid_.assign(m, std::vector<bool>(m, false));
 }
 
@@ -337,22 +385,8 @@ bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by
   // Inliers of a transform: markers within tau of where it puts them, tau = 15 % of the
   // layout's RMS radius (in the transform's scale); the others (limbs in another pose, ghost
   // points, hidden markers) stay unlabelled and are labelled later.
-  double layout_radius = 0.0;
-  {
-    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-    int n = 0;
-    for (int k = 0; k < m; ++k)
-      if (layout_.col(k).allFinite()) {
-        centre += layout_.col(k);
-        ++n;
-      }
-    centre /= std::max(n, 1);
-    for (int k = 0; k < m; ++k)
-      if (layout_.col(k).allFinite()) layout_radius += (layout_.col(k) - centre).squaredNorm();
-    layout_radius = std::sqrt(layout_radius / std::max(n, 1));
-  }
   auto keep_inliers = [&](const Eigen::Matrix4d& t, std::vector<int>* labelling) {
-    const double tau = 0.15 * layout_radius * t.topLeftCorner<3, 3>().col(0).norm();
+    const double tau = 0.15 * layout_radius_ * t.topLeftCorner<3, 3>().col(0).norm();
     int count = 0;
     for (int k = 0; k < m; ++k) {
       if ((*labelling)[k] < 0) continue;
@@ -629,8 +663,20 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
   }
   // point_of_marker[k]: index into points[colour of k], or -1.
   std::vector<int> point_of_marker(m, -1);
+  // Step 4, or step 7 after the first labelling (whose figures stay in stats_).
+  auto label = [&](std::vector<int>* labels) {
+    const ColourTrackerStats first = stats_;
+    started_ = Start(points, labels);
+    if (first.start_frame >= 0) {
+      stats_.start_frame = first.start_frame;
+      stats_.start_residual_m = first.start_residual_m;
+      stats_.start_inliers = first.start_inliers;
+      stats_.start_second_residual_m = first.start_second_residual_m;
+      if (started_) ++stats_.relabelled;
+    }
+  };
   if (!started_) {
-    started_ = Start(points, &point_of_marker);
+    label(&point_of_marker);
   } else {
     for (int c = 0; c < num_colours; ++c) {
       std::vector<int> ks;
@@ -686,6 +732,22 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
                        : relative_distance(k) > relative_distance(j);
         (drop_k ? point_of_marker[k] : point_of_marker[j]) = -1;
       }
+    // Step 7: points enough for a first labelling, but few of them tracked, or tracked markers
+    // that do not fit the layout (swapped identities), frame after frame.
+    int tracked_now = 0;
+    for (int k = 0; k < m; ++k) tracked_now += point_of_marker[k] >= 0 ? 1 : 0;
+    const long needed = static_cast<long>(std::ceil(options_.min_start_fraction * m));
+    bool poor = tracked_now < std::max(2, m / 4);
+    if (!poor && options_.relabel_after_frames > 0 && layout_.cols() > 0 && tracked_now >= 4)
+      poor = LayoutInliers(points, point_of_marker) < std::max(4, (tracked_now + 1) / 2);
+    poor = poor && total_points >= std::max(needed, 4L);
+    poorly_tracked_frames_ = poor ? poorly_tracked_frames_ + 1 : 0;
+    if (options_.relabel_after_frames > 0 && poorly_tracked_frames_ >= options_.relabel_after_frames) {
+      poorly_tracked_frames_ = 0;
+      ForgetMarkers();
+      point_of_marker.assign(m, -1);
+      label(&point_of_marker);
+    }
   }
 
   FrameTriangulation out;

@@ -36,6 +36,12 @@
 //     red rim, a green one a lime rim; in two cameras the fringe triangulates at the sphere).
 //     A weak one (labelled late, or farther from its prediction than half its gate or than
 //     from the other point) is missing; two well predicted ones are both kept.
+//  7. relabelling: when for relabel_after_frames frames in a row there are points enough to
+//     label a first frame but fewer than a quarter of the markers (at least 2) are tracked, or
+//     (with a layout) fewer than half of the tracked ones fit the layout under one similarity
+//     transform (as in step 4), the identities are lost or swapped (the performer left the
+//     volume and came back, a jump in the video): the frame is labelled afresh as in step 4,
+//     and the tracking restarts from it.
 // Offline, TrackBackward tracks the frames before the labelled one backwards in time.
 // A marker seen by fewer than two cameras, or whose point is outside its gate, is missing in
 // that frame: never guessed.
@@ -63,6 +69,7 @@ struct ColourTrackerOptions {
   double start_margin = 1.5;         // second-best labelling residual / best, at least
   double min_separation_m = 0.08;    // markers of different colours are never closer than this
                                      // (closer: one is a colour fringe of the other's sphere)
+  int relabel_after_frames = 15;     // step 7 (0: never)
   TriangulationOptions triangulation;
   std::string Check() const;         // empty if valid, else what is wrong
 };
@@ -77,6 +84,7 @@ struct ColourTrackerStats {
   int start_inliers = 0;         // markers labelled at the start
   double start_second_residual_m = 0;  // the second-best labelling's (0: unique colours)
   long separation_conflicts = 0;  // markers of two colours at one place (the weaker one dropped)
+  long relabelled = 0;           // step 7: frames labelled afresh after the identities were lost
 };
 
 class ColourMarkerTracker {
@@ -143,12 +151,19 @@ class ColourMarkerTracker {
   // Marker k seen now at x, elapsed seconds after it was last seen.
   void Remember(int k, const Eigen::Vector3d& x, double elapsed);
   void Snapshot(const std::vector<int>& seen_now, const Eigen::Matrix3Xd& positions);
+  // Forgets every marker's history (step 7).
+  void ForgetMarkers();
+  // How many of the markers with a point fit the layout under one similarity transform
+  // (robust fit, within 15 % of the layout's RMS radius), step 7.
+  int LayoutInliers(const std::vector<std::vector<Point>>& points,
+                    const std::vector<int>& point_of_marker) const;
 
   CameraRig rig_;
   std::vector<int> marker_colour_;
   std::vector<int> colours_;       // distinct colour ids, sorted
   std::vector<int> colour_index_;  // per marker: its colour's index into colours_
   Eigen::Matrix3Xd layout_;
+  double layout_radius_ = 0.0;
   ColourTrackerOptions options_;
   ColourTrackerStats stats_;
   bool started_ = false;
@@ -157,6 +172,7 @@ class ColourMarkerTracker {
   std::vector<Eigen::Vector3d> last_, before_last_;
   std::vector<double> since_last_s_, last_step_s_;
   std::vector<int> frames_lost_;
+  int poorly_tracked_frames_ = 0;  // step 7: consecutive frames with few markers tracked
   std::vector<bool> seen_once_, seen_twice_;
   // Per marker: every marker's position in the frame where it was last seen (M x 3 x M).
   std::vector<Eigen::Matrix3Xd> snapshot_;

@@ -26,7 +26,21 @@ struct Motion {
   Eigen::Matrix3Xd amplitude;  // per-marker sinusoid amplitude (m)
   Eigen::VectorXd phase;
   double frequency_hz = 2.0;
+  // From jump_at_s on, the whole body is moved by jump_m and turned by jump_yaw_rad about the
+  // centre (a cut in the video, or a performer who left the volume and came back elsewhere).
+  double jump_at_s = 1e9;
+  Eigen::Vector3d jump_m = Eigen::Vector3d::Zero();
+  double jump_yaw_rad = 0.0;
   Eigen::Matrix3Xd At(double t) const {
+    Eigen::Matrix3Xd x = Unjumped(t);
+    if (t >= jump_at_s) {
+      const Eigen::Vector3d centre(0, 1, 0);
+      const Eigen::Matrix3d r = Eigen::AngleAxisd(jump_yaw_rad, Eigen::Vector3d::UnitY()).toRotationMatrix();
+      for (Eigen::Index k = 0; k < x.cols(); ++k) x.col(k) = centre + jump_m + r * (x.col(k) - centre);
+    }
+    return x;
+  }
+  Eigen::Matrix3Xd Unjumped(double t) const {
     const Eigen::Vector3d centre(0, 1, 0);
     const Eigen::Matrix3d r = Eigen::AngleAxisd(0.6 * t, Eigen::Vector3d::UnitY()).toRotationMatrix();
     const Eigen::Vector3d sway(0.15 * std::sin(1.3 * t), 0.0, 0.15 * std::cos(0.9 * t) - 0.15);
@@ -198,6 +212,79 @@ TEST(ColourTrackerTest, ThreeCamerasTrackEverySharedColourWithoutSwaps) {
   EXPECT_LT(r.rms_m, 0.0015);
   EXPECT_GE(r.eligible_tracked, 0.98 * r.eligible);
   delete tracker;
+}
+
+// Step 7: after a jump of the whole body by 1.3 m (every marker outside its gate) the
+// identities are lost; with relabelling a frame 15 frames later is labelled afresh. Measured:
+// without relabelling 0 of 1244 values after the jump tracked; with it 942, and from frame 80
+// on 932 of 932, none swapped, RMS 1.24 mm. After a jump by 0.7 m with a turn of 1.6 rad the
+// tracker follows the markers with swapped identities (351 swapped values from frame 80 on);
+// the layout check relabels: 932 of 932, none swapped.
+TEST(ColourTrackerTest, LostIdentitiesAreLabelledAfresh) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  Motion motion = MakeMotion(16, 7);
+  motion.jump_at_s = 2.0;  // frame 60
+  motion.jump_m = Eigen::Vector3d(1.3, 0.0, 0.0);
+  motion.jump_yaw_rad = 0.0;
+  const std::vector<int> colours = TwoPerColour(16);
+  const Eigen::Matrix3Xd layout = LayoutOf(motion.rest, 3);
+  struct Result {
+    TrackRun before, after, settled;  // frames < 60, >= 60, >= 80
+    long relabelled = 0;
+  };
+  auto run = [&](int relabel_after_frames, const Motion& motion) {
+    ColourTrackerOptions options;
+    options.relabel_after_frames = relabel_after_frames;
+    ColourMarkerTracker tracker(rig, colours, layout, options);
+    std::mt19937 rng(21);
+    Result r;
+    double sse_before = 0, sse_after = 0, sse_settled = 0;
+    for (int f = 0; f < 140; ++f) {
+      const Eigen::Matrix3Xd truth = motion.At(f / 30.0);
+      const FrameViews fv = RenderFrame(rig, truth, colours, f, 0.1, 2, Trouble(), rng);
+      const FrameTriangulation out = tracker.Track(fv.per_camera, 1.0 / 30.0);
+      if (f < 60) r.before.frames_before_start += !tracker.started();
+      if (f < 60) Score(out, truth, fv.views, tracker.started(), &r.before, &sse_before);
+      else Score(out, truth, fv.views, true, &r.after, &sse_after);
+      if (f >= 80) Score(out, truth, fv.views, true, &r.settled, &sse_settled);
+    }
+    r.settled.rms_m = r.settled.tracked ? std::sqrt(sse_settled / r.settled.tracked) : 0.0;
+    r.relabelled = tracker.stats().relabelled;
+    EXPECT_EQ(tracker.stats().start_frame, r.before.frames_before_start);  // the first labelling stays
+    return r;
+  };
+  const Result off = run(0, motion);
+  const Result on = run(15, motion);
+  // A smaller jump with a turn: most markers land inside the gates of others, and the tracker
+  // follows them with the wrong identities until the layout check relabels.
+  Motion turned = motion;
+  turned.jump_m = Eigen::Vector3d(0.7, 0.0, -0.2);
+  turned.jump_yaw_rad = 1.6;
+  const Result swapped_off = run(0, turned);
+  const Result swapped_on = run(15, turned);
+  std::printf("jump with a turn: without relabelling %d of %d tracked from frame 80 on, %d swapped; "
+              "with it %d of %d, %d swapped, RMS %.2f mm, relabelled %ld time(s)\n",
+              swapped_off.settled.eligible_tracked, swapped_off.settled.eligible, swapped_off.settled.swaps,
+              swapped_on.settled.eligible_tracked, swapped_on.settled.eligible, swapped_on.settled.swaps,
+              1000 * swapped_on.settled.rms_m, swapped_on.relabelled);
+  EXPECT_GT(swapped_off.settled.swaps, 100);
+  EXPECT_GE(swapped_on.relabelled, 1);
+  EXPECT_EQ(swapped_on.settled.swaps, 0);
+  EXPECT_GE(swapped_on.settled.eligible_tracked, 0.95 * swapped_on.settled.eligible);
+  std::printf("jump at frame 60: without relabelling %d of %d values tracked after it (%d swapped); "
+              "with it %d of %d (%d swapped), from frame 80 on %d of %d, %d swapped, RMS %.2f mm; "
+              "relabelled %ld time(s); before the jump %d of %d in both\n",
+              off.after.eligible_tracked, off.after.eligible, off.after.swaps, on.after.eligible_tracked,
+              on.after.eligible, on.after.swaps, on.settled.eligible_tracked, on.settled.eligible,
+              on.settled.swaps, 1000 * on.settled.rms_m, on.relabelled, on.before.eligible_tracked,
+              on.before.eligible);
+  EXPECT_EQ(off.relabelled, 0);
+  EXPECT_LT(off.after.eligible_tracked, 0.2 * off.after.eligible);
+  EXPECT_EQ(on.relabelled, 1);
+  EXPECT_GE(on.settled.eligible_tracked, 0.95 * on.settled.eligible);
+  EXPECT_EQ(on.settled.swaps, 0);
+  EXPECT_LT(on.settled.rms_m, 0.0015);
+  EXPECT_EQ(on.before.eligible_tracked, off.before.eligible_tracked);  // no change before
 }
 
 // Two cameras at the same height: same-coloured markers near each other's epipolar lines make
