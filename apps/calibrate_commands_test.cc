@@ -207,6 +207,7 @@ TEST_F(CalibrateCommandTest, BadInputsGiveOneClearError) {
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.err.find("'cam2_reversed'"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("not linked to camera 'cam0'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("board poses per camera: cam0 "), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir / "rig.yaml"));
 
   // A corrupt rig file given as known intrinsics (YAML, and a TOML).

@@ -1005,11 +1005,16 @@ RigSummary CalibrateRig(const RigOptions& options, const Board& board,
   if (!lonely.empty()) {
     std::string list;
     for (const std::string& l : lonely) list += (list.empty() ? "" : ", ") + l;
+    std::string seen;
+    for (int c = 0; c < nc; ++c)
+      seen += (c ? ", " : "") + cameras[c].name + " " + std::to_string(pnp[c].size());
     ThrowInputError("calibration", "",
                     "camera" + std::string(lonely.size() > 1 ? "s " : " ") + list +
                         " not linked to camera '" + cameras[0].name + "': each camera needs at least " +
                         std::to_string(options.min_shared_views) +
-                        " frames where it and a linked camera both see the board");
+                        " frames where it and a linked camera both see the board (board poses per "
+                        "camera: " + seen + "); show the board where two cameras see it at once, "
+                        "e.g. between them and turned towards both");
   }
 
   // 5. Frames for the bundle adjustment.
