@@ -857,7 +857,12 @@ RigSummary CalibrateRig(const RigOptions& options, const Board& board,
       s.message = is.message;
       return s;
     }
-    for (int c = 0; c < nc; ++c) intr[c] = is.camera, s.cameras[c].intrinsics = is;
+    for (int c = 0; c < nc; ++c) {
+      intr[c] = is.camera;
+      s.cameras[c].intrinsics = is;
+      // One set of intrinsics: its warnings (named 'shared') once, with the first camera.
+      if (c > 0) s.cameras[c].intrinsics.warnings.clear();
+    }
   } else {
     for (int c = 0; c < nc; ++c) {
       Progress(options.progress, "intrinsics", cameras[c].name, c, nc);

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <iostream>
 #include <map>
+#include <set>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <random>
@@ -38,7 +39,8 @@ struct Synthetic {
 // Cameras on a circle (radius 2.5 m, 1.6 m high, `arc_deg` apart) looking at (0, 1, 0);
 // a 6 x 6 AprilGrid (tag 8.8 cm) moved through a 1.2 m box, tilted up to 45 deg.
 Synthetic MakeSynthetic(const Board& board, int num_cameras, int num_frames, double noise_px,
-                        double outlier_fraction, std::uint32_t seed, double arc_deg = 70) {
+                        double outlier_fraction, std::uint32_t seed, double arc_deg = 70,
+                        bool same_intrinsics = false) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0, noise_px);
   std::uniform_real_distribution<double> u(-1, 1);
@@ -47,7 +49,8 @@ Synthetic MakeSynthetic(const Board& board, int num_cameras, int num_frames, dou
     const double a = (c - (num_cameras - 1) / 2.0) * arc_deg * M_PI / 180;
     const Eigen::Vector3d eye(2.5 * std::sin(a), 1.6 + 0.1 * c, 2.5 * std::cos(a));
     Camera::Params p;
-    p << 900 + 20 * c, 901 + 20 * c, 639.5 + 5 * c, 359.5 - 4 * c, -0.12, 0.08, 0.0005, -0.0004, -0.01;
+    const int k = same_intrinsics ? 0 : c;  // one camera model for every camera
+    p << 900 + 20 * k, 901 + 20 * k, 639.5 + 5 * k, 359.5 - 4 * k, -0.12, 0.08, 0.0005, -0.0004, -0.01;
     s.truth.cameras.push_back({"cam" + std::to_string(c), Camera(1280, 720, p), LookAt(eye, {0, 1, 0})});
     CameraDetections d;
     d.name = "cam" + std::to_string(c);
@@ -202,6 +205,33 @@ TEST(CalibrateTest, LonelyCameraIsAnErrorNamingIt) {
     EXPECT_NE(std::string(e.what()).find("'cam2'"), std::string::npos) << e.what();
     std::cout << "message: " << e.what() << "\n";
   }
+}
+
+// --share-intrinsics: three cameras of one model calibrated with one set of intrinsics; its
+// warnings (here k3 held, forced by asking full coverage for k3) are given once, not per camera.
+TEST(CalibrateTest, SharedIntrinsicsAreOneSetWithWarningsOnce) {
+  const Board board = ParseBoardSpec(kGrid);
+  Synthetic syn = MakeSynthetic(board, 3, 100, 0.3, 0.0, testing::TestSeed(), 70, true);
+  RigOptions o;
+  o.share_intrinsics = true;
+  o.intrinsics.k3_min_coverage = 1.0;
+  const RigSummary s = CalibrateRig(o, board, syn.detections);
+  ASSERT_TRUE(s.success) << s.message;
+  for (int c = 1; c < 3; ++c)
+    EXPECT_EQ(s.rig.cameras[c].camera.params(), s.rig.cameras[0].camera.params()) << c;
+  const Errors e = Compare(syn.truth, s.rig);
+  std::cout << "[figures] shared intrinsics: rot " << e.max_rotation_deg << " deg, trans "
+            << e.max_translation_mm << " mm, focal " << e.max_focal_pct << " %, RMS " << s.rms_px << "\n";
+  EXPECT_LE(e.max_focal_pct, 0.3);
+  EXPECT_LE(e.max_rotation_deg, 0.15);
+  int k3_warnings = 0;
+  std::set<std::string> distinct(s.warnings.begin(), s.warnings.end());
+  for (const std::string& w : s.warnings) {
+    std::cout << "  warning: " << w << "\n";
+    k3_warnings += w.find("k3 held") != std::string::npos;
+  }
+  EXPECT_EQ(k3_warnings, 1);
+  EXPECT_EQ(distinct.size(), s.warnings.size());
 }
 
 TEST(CalibrateTest, TooFewViewsFailsWithMessage) {
