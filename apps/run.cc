@@ -108,9 +108,9 @@ std::string CompareRigs(const CameraRig& got, const CameraRig& truth) {
   s << std::fixed;
   double max_mm = 0, max_deg = 0, max_focal = 0;
   for (int c = 0; c < got.num_cameras(); ++c) {
-    const Rigid3 g = got.cameras[c].cam_from_world.Inverse(), t = truth.cameras[c].cam_from_world.Inverse();
-    const double mm = 1000.0 * (g.translation - t.translation).norm();
-    const double deg = g.rotation.angularDistance(t.rotation) * 180.0 / M_PI;
+    const CameraPoseDifference d = PoseDifference(got.cameras[c].cam_from_world, truth.cameras[c].cam_from_world);
+    const double mm = 1000.0 * d.centre_m;
+    const double deg = d.angle_rad * 180.0 / M_PI;
     const double focal = 100.0 * std::fabs(got.cameras[c].camera.params()[0] / truth.cameras[c].camera.params()[0] - 1.0);
     s << "  " << got.cameras[c].name << ": position " << std::setprecision(1) << mm << " mm, rotation "
       << std::setprecision(3) << deg << " deg, focal length " << focal << " %\n";

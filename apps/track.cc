@@ -157,12 +157,9 @@ std::string RefineRig(const CameraRig& rig,
                 r.num_observations_final, r.num_observations, r.solve_time_s);
   out << line << "camera   moved_mm  turned_deg  time_offset_ms\n";
   for (int c = 0; c < rig.num_cameras(); ++c) {
-    const Rigid3 a = rig.cameras[c].cam_from_world.Inverse(),
-                 b = r.rig.cameras[c].cam_from_world.Inverse();
-    const double turned = Eigen::AngleAxisd(a.rotation.conjugate() * b.rotation).angle();
-    std::snprintf(line, sizeof(line), "%-8s %8.1f  %10.3f  %14.2f\n",
-                  rig.cameras[c].name.c_str(), 1000.0 * (b.translation - a.translation).norm(),
-                  turned * 180.0 / M_PI, 1000.0 * r.time_offsets_s[c]);
+    const CameraPoseDifference d = PoseDifference(rig.cameras[c].cam_from_world, r.rig.cameras[c].cam_from_world);
+    std::snprintf(line, sizeof(line), "%-8s %8.1f  %10.3f  %14.2f\n", rig.cameras[c].name.c_str(),
+                  1000.0 * d.centre_m, d.angle_rad * 180.0 / M_PI, 1000.0 * r.time_offsets_s[c]);
     out << line;
   }
   out << "wrote " << options.refine_rig << " ("

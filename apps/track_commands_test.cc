@@ -193,9 +193,9 @@ TEST_F(TrackCommandTest, TracksRenderedTagsWithinAMillimetre) {
 std::pair<double, double> RigDistance(const CameraRig& a, const CameraRig& b) {
   double mm = 0, deg = 0;
   for (int c = 0; c < a.num_cameras(); ++c) {
-    const Rigid3 wa = a.cameras[c].cam_from_world.Inverse(), wb = b.cameras[c].cam_from_world.Inverse();
-    mm = std::max(mm, 1000.0 * (wa.translation - wb.translation).norm());
-    deg = std::max(deg, Eigen::AngleAxisd(wa.rotation.conjugate() * wb.rotation).angle() * 180 / M_PI);
+    const CameraPoseDifference d = PoseDifference(a.cameras[c].cam_from_world, b.cameras[c].cam_from_world);
+    mm = std::max(mm, 1000.0 * d.centre_m);
+    deg = std::max(deg, d.angle_rad * 180 / M_PI);
   }
   return {mm, deg};
 }

@@ -36,6 +36,17 @@ struct CameraRig {
   }
 };
 
+// How far apart two poses of one camera are: the distance between the camera centres (metres)
+// and the angle of the rotation from one orientation to the other (radians).
+struct CameraPoseDifference {
+  double centre_m = 0.0;
+  double angle_rad = 0.0;
+};
+inline CameraPoseDifference PoseDifference(const Rigid3& cam_from_world_a, const Rigid3& cam_from_world_b) {
+  const Rigid3 a = cam_from_world_a.Inverse(), b = cam_from_world_b.Inverse();
+  return {(a.translation - b.translation).norm(), a.rotation.angularDistance(b.rotation)};
+}
+
 }  // namespace meshsteer
 
 #endif  // MESHSTEER_CORE_CAMERA_RIG_H_

@@ -143,5 +143,22 @@ TEST(CameraRig, ProjectsThroughThePose) {
   EXPECT_FALSE(rig.FindCamera("middle").has_value());
 }
 
+// A camera turned by 2 degrees about its own centre and then moved by 30 mm: the difference is
+// exactly that, whatever the pose.
+TEST(CameraRig, PoseDifferenceIsTheCentreDistanceAndTheTurn) {
+  const Rigid3 cam_from_world(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),
+                              Eigen::Vector3d(0.4, -1.2, 3.0));
+  const Rigid3 world_from_cam = cam_from_world.Inverse();
+  const Eigen::Quaterniond turn(Eigen::AngleAxisd(2.0 * M_PI / 180.0, Eigen::Vector3d(0.3, -1, 0.2).normalized()));
+  const Rigid3 moved_world_from_cam(world_from_cam.rotation * turn,
+                                    world_from_cam.translation + Eigen::Vector3d(0.018, 0.0, 0.024));
+  const CameraPoseDifference d = PoseDifference(cam_from_world, moved_world_from_cam.Inverse());
+  EXPECT_NEAR(d.centre_m, 0.030, 1e-12);
+  EXPECT_NEAR(d.angle_rad * 180.0 / M_PI, 2.0, 1e-9);
+  const CameraPoseDifference none = PoseDifference(cam_from_world, cam_from_world);
+  EXPECT_NEAR(none.centre_m, 0.0, 1e-15);
+  EXPECT_NEAR(none.angle_rad, 0.0, 1e-7);
+}
+
 }  // namespace
 }  // namespace meshsteer
