@@ -157,6 +157,9 @@ struct TrackCommandOptions {
   std::string refine_rig;
   bool refine_positions = false;     // with refine_rig: the camera positions too (not only the
                                      // orientations and time offsets)
+  // Colour markers: the frames kept for the backward pass while the labelling has not happened
+  // (memory bounded by design); labelled later, the frames before it stay as tracked.
+  int max_unlabelled_frames = 900;
   bool force = false;
 };
 int RunTrack(const TrackCommandOptions& options, std::ostream& out);

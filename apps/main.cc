@@ -265,6 +265,11 @@ int main(int argc, char** argv) {
   track_cmd->add_option("--max-frames", track.max_frames, "stop after this many frames (0 = all)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  track_cmd->add_option("--max-unlabelled-frames", track.max_unlabelled_frames,
+                        "colour markers: frames kept for tracking backwards while the markers are "
+                        "not yet labelled (a later labelling leaves the frames before it as tracked)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   track_cmd->add_option("--threads", track.threads, "detection threads")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));

@@ -274,6 +274,10 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   // with the full results there (ColourMarkerTracker::BackwardPassFrames).
   std::vector<std::vector<FrameObservations>> observations;
   std::vector<reconstruct::FrameTriangulation> head;
+  // A colour take not labelled within its first max_unlabelled_frames frames keeps no head
+  // (memory bounded by design): the frames before a later labelling are not tracked backwards.
+  const std::int64_t max_unlabelled = options.max_unlabelled_frames;
+  bool head_dropped = false;
   const reconstruct::ColourMarkerTracker* colour_tracker = fe->colour_tracker();
   TrackCounts counts(num_markers);
   {
@@ -289,8 +293,15 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       for (int c = 0; c < num_cameras; ++c)
         if (fe->last(c).has_frame) per_camera.push_back(fe->last(c).observations);
       reconstruct::FrameTriangulation ft = fe->Reconstruct(per_camera, 1.0 / rate_hz);
-      const bool in_head = colour_tracker && (colour_tracker->BackwardPassFrames() < 0 ||
-                                              f < colour_tracker->BackwardPassFrames());
+      if (colour_tracker && !head_dropped && colour_tracker->BackwardPassFrames() < 0 &&
+          f >= max_unlabelled) {
+        head_dropped = true;
+        observations = {};
+        head = {};
+      }
+      const bool in_head = colour_tracker && !head_dropped &&
+                           (colour_tracker->BackwardPassFrames() < 0 ||
+                            f < colour_tracker->BackwardPassFrames());
       if (!options.refine_rig.empty() || in_head) observations.push_back(std::move(per_camera));
       if (overlay_writer) {
         std::vector<std::vector<std::string>> problems(threads);
@@ -407,6 +418,10 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       if (backward_frames > 0)
         out << "; " << (backward_frames == 1 ? "frame 1" : "frames 1-" + std::to_string(backward_frames))
             << " also tracked backwards (offline)";
+      if (head_dropped)
+        out << "; labelled after the first " << max_unlabelled
+            << " frames (--max-unlabelled-frames), which were not kept, so nothing before it is "
+               "tracked backwards";
       if (st.relabelled > 0)
         out << "; identities lost and labelled afresh " << st.relabelled
             << (st.relabelled == 1 ? " time" : " times");

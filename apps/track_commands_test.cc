@@ -5,12 +5,14 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <map>
+#include <regex>
 #include <sstream>
 
 #include <Eigen/Geometry>
@@ -342,6 +344,73 @@ TEST_F(TrackCommandTest, CameraCountOrderAndSizeMismatchesAreClearErrors) {
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.err.find("the video is 1280x720 but rig camera 'cam1'"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+}
+
+// Colour markers labelled late: the frames kept for the backward pass while the labelling waits
+// are bounded (--max-unlabelled-frames); beyond the bound the head is dropped and track says so.
+// A 30-frame colour trot whose first 6 frames are black in every camera: labelled at frame 19
+// (measured), the backward pass then recovers frames 7-18; with a bound of 3 frames it cannot,
+// and those frames stay as the forward pass left them (empty).
+TEST_F(TrackCommandTest, ColourTakeLabelledLateKeepsABoundedHead) {
+  testing::TempDir dir;
+  const fs::path scene = dir.path() / "colour";
+  constexpr int kFrames = 30, kBlack = 6;
+  std::ofstream(dir.path() / "colour.yaml") << "preset: horse-trot-3cam-colour\nframes: " << kFrames
+                                            << "\noutput:\n  video: png\n  truth2d: false\n";
+  RunResult r = RunMeshsteer(dir.path(), "synth --scene " + Q(dir.path() / "colour.yaml") + " -o " + Q(scene));
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::string cameras;
+  for (int c = 0; c < 3; ++c) {
+    const std::string cam = "cam" + std::to_string(c);
+    fs::create_directories(dir.path() / "late" / cam);
+    for (int f = 1; f <= kFrames; ++f) {
+      char name[16];
+      std::snprintf(name, sizeof name, "%06d.png", f);
+      const cv::Mat image = cv::imread((scene / cam / name).string());
+      ASSERT_FALSE(image.empty()) << (scene / cam / name);
+      ASSERT_TRUE(cv::imwrite((dir.path() / "late" / cam / name).string(),
+                              f <= kBlack ? cv::Mat(image.size(), image.type(), cv::Scalar::all(0)) : image));
+    }
+    cameras += " --camera " + Q(dir.path() / "late" / cam);
+  }
+  const std::string base = "track --rig " + Q(scene / "rig.yaml") + " --markers " + Q(scene / "markers.yaml") +
+                           " --reference " + Q(scene / "mesh") + cameras;
+  r = RunMeshsteer(dir.path(), base + " -o " + Q(dir.path() / "kept.csv"));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::smatch m = [&] {
+    std::smatch found;
+    std::regex_search(r.out, found, std::regex("labelled at frame ([0-9]+)"));
+    return found;
+  }();
+  ASSERT_FALSE(m.empty()) << r.out;
+  const int labelled = std::stoi(m[1].str()) - 1;  // 0-based
+  EXPECT_GT(labelled, kBlack + 3) << r.out;      // later than the bound below
+  EXPECT_EQ(r.out.find("were not kept"), std::string::npos) << r.out;
+  const MarkerTrajectories kept = ReadMarkers((dir.path() / "kept.csv").string());
+  r = RunMeshsteer(dir.path(), base + " --max-unlabelled-frames " + std::to_string(kBlack + 3) + " -o " +
+                                   Q(dir.path() / "dropped.csv"));
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("labelled after the first " + std::to_string(kBlack + 3) +
+                       " frames (--max-unlabelled-frames), which were not kept"),
+            std::string::npos) << r.out;
+  const MarkerTrajectories dropped = ReadMarkers((dir.path() / "dropped.csv").string());
+  ASSERT_EQ(kept.num_frames(), kFrames);
+  ASSERT_EQ(dropped.num_frames(), kFrames);
+  int kept_before = 0, dropped_before = 0;
+  for (int f = 0; f < kFrames; ++f)
+    for (int k = 0; k < kept.num_markers(); ++k) {
+      if (f < kBlack) {
+        EXPECT_FALSE(kept.valid(f, k));
+      }
+      if (f < labelled) {
+        kept_before += kept.valid(f, k);
+        dropped_before += dropped.valid(f, k);
+      }
+    }
+  std::printf("labelled at frame %d: %d values before it tracked backwards; %d with the head dropped\n",
+              labelled + 1, kept_before, dropped_before);
+  EXPECT_GT(kept_before, 20);
+  EXPECT_EQ(dropped_before, 0);
 }
 
 TEST_F(TrackCommandTest, UnreadableVideoIsAClearError) {
