@@ -29,7 +29,6 @@ struct CameraState {
   // Tracking mode: the spec tags of the last two frames (id -> corners).
   std::map<int, Corners> last, before_last;
   int frames_since_full = 0;
-  bool searched = false;  // a first full search was made
 };
 
 }  // namespace
@@ -46,7 +45,7 @@ struct MarkerFrontEnd::Impl {
     CameraFrameResult& r = s->result;
     detect::TagDetectionResult found;
     bool full = true;
-    const bool first = !s->searched;
+    const bool first = s->counts.frames == 0;  // counted by Detect after this
     const bool scheduled = first || s->frames_since_full + 1 >= options.full_search_interval;
     if (options.tracking_mode && !scheduled && s->last.empty()) {
       // Nothing to track: search the whole frame now, or (full_search_on_loss == false) wait for
@@ -69,7 +68,6 @@ struct MarkerFrontEnd::Impl {
       full = options.full_search_on_loss && spec_tags < static_cast<int>(s->last.size());
     }
     if (full) found = s->tags->Detect(image, &camera);
-    s->searched = true;
     r.full_search = full;
     s->frames_since_full = full ? 0 : s->frames_since_full + 1;
     // Staggered schedules: camera c's second full search comes c * interval / cameras frames

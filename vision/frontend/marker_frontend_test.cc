@@ -212,7 +212,6 @@ TEST(FrontEndOptions, BadValuesAreNamed) {
   o = FrontEndOptions();
   o.full_search_interval = 0;
   EXPECT_NE(o.Check().find("full_search_interval"), std::string::npos);
-
 }
 
 }  // namespace

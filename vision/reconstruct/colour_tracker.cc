@@ -302,18 +302,27 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
   return points;
 }
 
+bool ColourMarkerTracker::EnoughToLabel(const std::vector<std::vector<Point>>& points_by_colour) const {
+  const int m = static_cast<int>(marker_colour_.size());
+  const int needed = std::max(4, static_cast<int>(std::ceil(options_.min_start_fraction * m)));
+  std::vector<int> markers_of_colour(colours_.size(), 0);
+  for (int k = 0; k < m; ++k) ++markers_of_colour[ColourIndex(k)];
+  int available = 0;
+  for (std::size_t c = 0; c < colours_.size(); ++c)
+    available += std::min<int>(markers_of_colour[c], static_cast<int>(points_by_colour[c].size()));
+  return available >= needed;
+}
+
 bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by_colour,
                                 std::vector<int>* point_of_marker) {
   const int m = static_cast<int>(marker_colour_.size());
-  const int needed = std::max(4, static_cast<int>(std::ceil(options_.min_start_fraction * m)));
   const int num_colours = static_cast<int>(colours_.size());
   std::vector<std::vector<int>> markers_of(num_colours);
   for (int k = 0; k < m; ++k)
     markers_of[ColourIndex(k)].push_back(k);
-  int available = 0;
-  for (int c = 0; c < num_colours; ++c)
-    available += std::min<int>(markers_of[c].size(), points_by_colour[c].size());
-  if (available < needed) return false;
+  if (!EnoughToLabel(points_by_colour)) return false;
+  // A relabelling (step 7) keeps the first labelling's figures in stats_.
+  const bool first = stats_.start_frame < 0;
 
   if (layout_.cols() == 0) {
     // Unique colours (checked by the constructor): one point per colour, or wait.
@@ -321,7 +330,7 @@ bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by
       if (points_by_colour[c].size() > 1) return false;
     for (int c = 0; c < num_colours; ++c)
       if (points_by_colour[c].size() == 1) (*point_of_marker)[markers_of[c][0]] = 0;
-    stats_.start_frame = frame_;
+    if (first) stats_.start_frame = frame_;
     return true;
   }
 
@@ -449,10 +458,12 @@ bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by
     return false;
   *point_of_marker = best_labelling;
   const double second_residual = second.count == best.count ? second.residual : kInf;
-  stats_.start_frame = frame_;
-  stats_.start_residual_m = best.residual;
-  stats_.start_inliers = best.count;
-  stats_.start_second_residual_m = second_residual < kInf ? second_residual : 0.0;
+  if (first) {
+    stats_.start_frame = frame_;
+    stats_.start_residual_m = best.residual;
+    stats_.start_inliers = best.count;
+    stats_.start_second_residual_m = second_residual < kInf ? second_residual : 0.0;
+  }
   return true;
 }
 
@@ -663,17 +674,11 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
   }
   // point_of_marker[k]: index into points[colour of k], or -1.
   std::vector<int> point_of_marker(m, -1);
-  // Step 4, or step 7 after the first labelling (whose figures stay in stats_).
+  // Step 4, or step 7 after the first labelling.
   auto label = [&](std::vector<int>* labels) {
-    const ColourTrackerStats first = stats_;
+    const bool relabelling = stats_.start_frame >= 0;
     started_ = Start(points, labels);
-    if (first.start_frame >= 0) {
-      stats_.start_frame = first.start_frame;
-      stats_.start_residual_m = first.start_residual_m;
-      stats_.start_inliers = first.start_inliers;
-      stats_.start_second_residual_m = first.start_second_residual_m;
-      if (started_) ++stats_.relabelled;
-    }
+    if (relabelling && started_) ++stats_.relabelled;
   };
   if (!started_) {
     label(&point_of_marker);
@@ -736,11 +741,10 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
     // that do not fit the layout (swapped identities), frame after frame.
     int tracked_now = 0;
     for (int k = 0; k < m; ++k) tracked_now += point_of_marker[k] >= 0 ? 1 : 0;
-    const long needed = static_cast<long>(std::ceil(options_.min_start_fraction * m));
     bool poor = tracked_now < std::max(2, m / 4);
     if (!poor && options_.relabel_after_frames > 0 && layout_.cols() > 0 && tracked_now >= 4)
       poor = LayoutInliers(points, point_of_marker) < std::max(4, (tracked_now + 1) / 2);
-    poor = poor && total_points >= std::max(needed, 4L);
+    poor = poor && EnoughToLabel(points);
     poorly_tracked_frames_ = poor ? poorly_tracked_frames_ + 1 : 0;
     if (options_.relabel_after_frames > 0 && poorly_tracked_frames_ >= options_.relabel_after_frames) {
       poorly_tracked_frames_ = 0;

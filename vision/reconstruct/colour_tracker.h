@@ -142,6 +142,9 @@ class ColourMarkerTracker {
                                     const std::vector<Prediction>& predictions);
   bool Start(const std::vector<std::vector<Point>>& points_by_colour,
              std::vector<int>* point_of_marker);
+  // Step 4's first condition: points for min_start_fraction of the markers (at least 4), each
+  // colour counted up to its number of markers.
+  bool EnoughToLabel(const std::vector<std::vector<Point>>& points_by_colour) const;
   void LabelLateMarkers(const std::vector<std::vector<Point>>& points,
                         std::vector<int>* point_of_marker) const;
   int ColourIndex(int marker) const;
