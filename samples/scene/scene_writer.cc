@@ -597,6 +597,13 @@ CameraRig MakeSceneRig(const SceneOptions& o, const CaptureVolume& volume) {
   return rig;
 }
 
+std::vector<double> MotionBlurTimes(double exposure_s, int samples) {
+  std::vector<double> times;
+  for (int k = 0; k < samples; ++k)
+    times.push_back(samples == 1 ? 0.0 : exposure_s * (static_cast<double>(k) / (samples - 1) - 0.5));
+  return times;
+}
+
 SynthSummary WriteScene(const SceneOptions& o, const std::string& out_dir,
                         const ProgressCallback& progress) {
   const auto t_start = std::chrono::steady_clock::now();
@@ -709,13 +716,14 @@ SynthSummary WriteScene(const SceneOptions& o, const std::string& out_dir,
           const render::FrameTime& ft = sink.times[slot];
           render::RenderedFrame frame;
           if (o.effects.exposure_s > 0.0) {
+            // The truth at the timestamp itself: the middle sample if n is odd, else computed
+            // apart.
             const int n = o.effects.blur_samples;
             std::vector<render::Scene> samples;
-            for (int k = 0; k < n; ++k) {
-              const double dt = o.effects.exposure_s * (k - n / 2) / (n - 1);
+            for (const double dt : MotionBlurTimes(o.effects.exposure_s, n))
               samples.push_back(w.SceneAt(ft.timestamp_s + dt));
-            }
             frame = renderers[item.camera]->RenderBlurred(0, samples, slot, n / 2);
+            if (n % 2 == 0) frame.truth = renderers[item.camera]->ComputeTruth(0, w.SceneAt(ft.timestamp_s));
           } else {
             frame = renderers[item.camera]->Render(0, w.SceneAt(ft.timestamp_s), slot);
           }

@@ -95,6 +95,11 @@ struct SynthSummary {
 SynthSummary WriteScene(const SceneOptions& options, const std::string& out_dir,
                         const ProgressCallback& progress = {});
 
+// Motion blur: the times (seconds from the frame's timestamp) of the `samples` scenes averaged
+// into one image, spread evenly over the exposure and centred on the timestamp (-e/2 .. +e/2),
+// so that a blurred blob's centroid is the marker's position at the timestamp, as truth2d.
+std::vector<double> MotionBlurTimes(double exposure_s, int samples);
+
 // Pictures of one nominal frame without writing a scene: each camera's image exactly as
 // WriteScene renders it, and (creature scenes) a view of the mesh alone, from the creature's
 // left side, 1280 x 720. For previews and docs/synthetic-world.md.

@@ -298,6 +298,45 @@ TEST(SceneWriterBoardTest, BoardScene) {
   EXPECT_EQ(v[7], p.translation.z());
 }
 
+// Motion blur centred on the timestamp: the blurred image of a moving marker is centred where
+// truth2d puts it (an even number of samples used to span -2/3 .. +1/3 of the exposure: 4
+// samples of 8 ms moved the blobs by 1.3 ms of motion, 0.4 px median on a trot at 3.5 m).
+TEST(SceneWriterEffectsTest, MotionBlurIsCentredOnTheTimestamp) {
+  for (int n : {2, 3, 4, 7}) {
+    const std::vector<double> t = MotionBlurTimes(0.008, n);
+    ASSERT_EQ(static_cast<int>(t.size()), n);
+    EXPECT_DOUBLE_EQ(t.front(), -0.004) << n;
+    EXPECT_DOUBLE_EQ(t.back(), 0.004) << n;
+    double sum = 0;
+    for (double x : t) sum += x;
+    EXPECT_NEAR(sum / n, 0.0, 1e-15) << n;
+    if (n % 2 == 1) {
+      EXPECT_NEAR(t[n / 2], 0.0, 1e-15) << n;
+    }
+  }
+  // With an even number of samples the truth is still the timestamp's (the sharp scene's).
+  meshsteer::testing::TempDir dir;
+  SceneOptions o = SmallHorse();
+  o.frames = 2;
+  o.output.video = VideoFormat::kPng;
+  o.output.mesh = false;
+  WriteScene(o, (dir / "sharp").string());
+  o.effects.exposure_s = 0.008;
+  o.effects.blur_samples = 4;
+  WriteScene(o, (dir / "blurred").string());
+  for (int c = 0; c < 2; ++c) {
+    const std::string name = "cam" + std::to_string(c) + ".csv";
+    const std::vector<TruthRow> sharp = ReadTruth(dir / "sharp" / "truth2d" / name);
+    const std::vector<TruthRow> blurred = ReadTruth(dir / "blurred" / "truth2d" / name);
+    ASSERT_EQ(sharp.size(), blurred.size());
+    for (std::size_t i = 0; i < sharp.size(); ++i) {
+      EXPECT_EQ(sharp[i].u, blurred[i].u);
+      EXPECT_EQ(sharp[i].v, blurred[i].v);
+      EXPECT_EQ(sharp[i].visible, blurred[i].visible);
+    }
+  }
+}
+
 TEST(SceneWriterEffectsTest, ImageFolderJitterAndDrops) {
   meshsteer::testing::TempDir dir;
   SceneOptions o = SmallHorse();
