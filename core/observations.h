@@ -16,6 +16,7 @@ struct Observation2D {
   MarkerId marker;                                      // which marker (tag id or spec index)
   Eigen::Vector2d pixel_px = Eigen::Vector2d::Zero();  // OpenCV convention: (0,0) = pixel centre
   double quality = 1.0;                                 // detector confidence, higher is better
+  double size_px = 0.0;  // blobs: the radius of a disc of the blob's area (0: not a blob, unknown)
 };
 
 // Everything one detector found in one frame of one camera.

@@ -74,6 +74,9 @@ std::string ColourMarkerDetectorOptions::Check() const {
   if (!std::isfinite(min_unmix_contrast_dn) || min_unmix_contrast_dn < 0) {
     return "min_unmix_contrast_dn must be >= 0";
   }
+  if (!std::isfinite(max_fringe_area_ratio) || max_fringe_area_ratio < 0 || max_fringe_area_ratio > 1) {
+    return "max_fringe_area_ratio must be in [0, 1]";
+  }
   return "";
 }
 
@@ -154,6 +157,12 @@ struct ColourMarkerDetector::Impl {
       }
       const int left = origin.x + stats.at<int>(k, cv::CC_STAT_LEFT);
       const int top = origin.y + stats.at<int>(k, cv::CC_STAT_TOP);
+      if (options.drop_clipped &&
+          (left <= 0 || top <= 0 || left + stats.at<int>(k, cv::CC_STAT_WIDTH) >= bgr.cols ||
+           top + stats.at<int>(k, cv::CC_STAT_HEIGHT) >= bgr.rows)) {
+        ++result->num_rejected_clipped;  // cut by the image border: its centroid is off
+        continue;
+      }
       const int x0 = std::max(0, left - pad);
       const int y0 = std::max(0, top - pad);
       const int x1 = std::min(bgr.cols, left + stats.at<int>(k, cv::CC_STAT_WIDTH) + pad);
@@ -381,6 +390,23 @@ ColourMarkerResult ColourMarkerDetector::Detect(const ImageView& image, const Ca
     for (int c = first; c < std::min(first + 8, num_colours); ++c) impl_->DetectColour(c, camera, &result);
   }
   impl_->bgr.release();  // may alias the caller's pixels
+  if (impl_->options.max_fringe_area_ratio > 0) {
+    // Blobs touching a much larger blob of another colour: colour fringes at its rim.
+    const std::vector<ColourMarkerDetection>& all = result.markers;
+    std::vector<ColourMarkerDetection> kept;
+    for (const ColourMarkerDetection& b : all) {
+      const double rb = std::sqrt(b.area_px / M_PI);
+      bool fringe = false;
+      for (const ColourMarkerDetection& o : all) {
+        if (o.colour_id == b.colour_id || !(b.area_px < impl_->options.max_fringe_area_ratio * o.area_px)) continue;
+        fringe = (o.centre_px - b.centre_px).norm() < rb + std::sqrt(o.area_px / M_PI) + 1.5;
+        if (fringe) break;
+      }
+      if (fringe) ++result.num_rejected_fringe;
+      else kept.push_back(b);
+    }
+    result.markers = std::move(kept);
+  }
   std::sort(result.markers.begin(), result.markers.end(),
             [](const ColourMarkerDetection& a, const ColourMarkerDetection& b) {
               return a.colour_id != b.colour_id ? a.colour_id < b.colour_id : a.area_px > b.area_px;
@@ -396,7 +422,8 @@ FrameObservations ToFrameObservations(const ColourMarkerResult& result, CameraId
   obs.frame_index = frame_index;
   obs.timestamp_s = timestamp_s;
   for (const ColourMarkerDetection& d : result.markers) {
-    obs.observations.push_back(Observation2D{MarkerId(d.colour_id), d.centre_px, d.roundness});
+    obs.observations.push_back(
+        Observation2D{MarkerId(d.colour_id), d.centre_px, d.roundness, std::sqrt(d.area_px / M_PI)});
   }
   return obs;
 }

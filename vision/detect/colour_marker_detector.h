@@ -64,6 +64,16 @@ struct ColourMarkerDetectorOptions {
                                      // which a blob counts as shaded
   double min_unmix_contrast_dn = 15.0;  // q g_bg - s_bg below this (dark ground): no unmixing
   bool perspective_correction = true;  // only with a camera
+  // Colour fringes: a sphere's antialiased rim blends its colour with what is behind it, and the
+  // blend can fall in another colour's hue window (magenta over brown skin reads red). A blob
+  // smaller than this fraction of a blob of another colour that it touches (centroids closer
+  // than the sum of their equivalent radii plus 1.5 px) is taken for such a fringe and dropped
+  // (0: keep every blob). Two touching spheres of similar size are both kept; a sphere mostly
+  // hidden behind another one is dropped too (its centroid would be that of a sliver).
+  double max_fringe_area_ratio = 0.5;
+  // A blob touching the image border is cut by it (a sphere partly outside the image): its
+  // centroid is off by up to its radius. Dropped unless false.
+  bool drop_clipped = true;
   std::string Check() const;
 };
 
@@ -79,6 +89,8 @@ struct ColourMarkerResult {
   std::vector<ColourMarkerDetection> markers;  // sorted by colour_id, then area (largest first)
   int num_rejected_size = 0;
   int num_rejected_shape = 0;
+  int num_rejected_fringe = 0;  // touching a larger blob of another colour (see the options)
+  int num_rejected_clipped = 0;  // touching the image border
   double detect_ms = 0.0;
 };
 
@@ -104,7 +116,8 @@ class ColourMarkerDetector {
 // is at angle theta_rad off the optical axis and whose angular radius is alpha_rad.
 double SphereSilhouetteOffset(double theta_rad, double alpha_rad);
 
-// One Observation2D per blob: marker = colour id, quality = roundness.
+// One Observation2D per blob: marker = colour id, quality = roundness, size_px = the radius of
+// a disc of the blob's area.
 FrameObservations ToFrameObservations(const ColourMarkerResult& result, CameraId camera,
                                       std::int64_t frame_index, double timestamp_s);
 

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -133,6 +134,76 @@ TEST(ColourMarkerDetectorTest, NoisyAndJpegSpheres) {
   Print("noise + JPEG 85, directional light", r);
   EXPECT_GE(r.found, r.visible - 1);
   EXPECT_LT(r.camera.mean(), 0.15);  // measured 0.100 px (0.31 px before shaded blobs were unmixed)
+}
+
+// Discs drawn over a grey ground, later ones over earlier ones (4 x 4 supersampled coverage).
+struct Disc {
+  double x, y, r;
+  std::array<int, 3> bgr;
+};
+render::Image8 DrawDiscs(const std::vector<Disc>& discs) {
+  render::Image8 img(640, 200, 3);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      double c[3] = {100, 100, 100};
+      for (int sy = 0; sy < 4; ++sy)
+        for (int sx = 0; sx < 4; ++sx) {
+          const double px = x - 0.375 + 0.25 * sx, py = y - 0.375 + 0.25 * sy;
+          std::array<int, 3> colour = {100, 100, 100};
+          for (const Disc& d : discs)
+            if (std::hypot(px - d.x, py - d.y) < d.r) colour = d.bgr;
+          for (int k = 0; k < 3; ++k) c[k] += (colour[k] - 100) / 16.0;
+        }
+      for (int k = 0; k < 3; ++k) img.row(y)[3 * x + k] = static_cast<std::uint8_t>(std::lround(c[k]));
+    }
+  return img;
+}
+
+// A small blob of one colour touching a much larger one of another is a colour fringe at the
+// larger sphere's rim (magenta over brown skin reads red): dropped. Two touching spheres of
+// similar size, and a lone small sphere, are kept.
+TEST(ColourMarkerDetectorTest, FringesAtAnotherColoursBlobAreDropped) {
+  const std::array<int, 3> red = {30, 30, 230}, magenta = {230, 30, 230}, green = {30, 200, 30};
+  const render::Image8 img = DrawDiscs({
+      {110.0, 100.0, 4.5, red},     // under the magenta sphere: a sliver of red at its rim
+      {100.0, 100.0, 10.0, magenta},
+      {300.0, 100.0, 4.0, red},     // alone
+      {500.0, 100.0, 9.0, green},   // touching spheres of similar size
+      {516.5, 100.0, 8.0, magenta},
+  });
+  ColourMarkerDetectorOptions o;
+  for (const auto& [id, hue] : std::vector<std::pair<int, double>>{{0, 0.0}, {1, 300.0}, {2, 120.0}}) {
+    ColourRange r;
+    r.id = id;
+    r.hue_deg = hue;
+    r.hue_tolerance_deg = 15;
+    o.colours.push_back(r);
+  }
+  ColourMarkerDetectorOptions keep_all = o;
+  keep_all.max_fringe_area_ratio = 0;
+  const ColourMarkerResult all = ColourMarkerDetector::Create(keep_all)->Detect(View(img));
+  const ColourMarkerResult kept = ColourMarkerDetector::Create(o)->Detect(View(img));
+  auto near = [](const ColourMarkerResult& r, double x) {
+    int n = 0;
+    for (const ColourMarkerDetection& d : r.markers) n += std::abs(d.centre_px.x() - x) < 6;
+    return n;
+  };
+  ASSERT_EQ(all.markers.size(), 5u);  // the sliver passes the size and shape gates
+  EXPECT_EQ(all.num_rejected_fringe, 0);
+  EXPECT_EQ(near(all, 100.0) + near(all, 112.0), 2);  // the magenta sphere and the red sliver
+  EXPECT_EQ(kept.markers.size(), 4u);
+  EXPECT_EQ(kept.num_rejected_fringe, 1);
+  EXPECT_EQ(near(kept, 100.0) + near(kept, 112.0), 1);  // the magenta sphere only
+  for (const ColourMarkerDetection& d : kept.markers) {
+    if (std::abs(d.centre_px.x() - 100.0) < 6) {
+      EXPECT_EQ(d.colour_id, 1);  // the one kept there is the magenta sphere
+    }
+  }
+  EXPECT_EQ(near(kept, 300.0), 1);
+  EXPECT_EQ(near(kept, 500.0) + near(kept, 516.5), 2);
+  ColourMarkerDetectorOptions bad = o;
+  bad.max_fringe_area_ratio = 1.5;
+  EXPECT_NE(bad.Check().find("max_fringe_area_ratio"), std::string::npos);
 }
 
 TEST(ColourMarkerDetectorTest, SilhouetteOffsetFormula) {
