@@ -660,6 +660,8 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
   if (waiting_sets > 0) out << "; " << waiting_sets << " frames without a mesh (markers not yet seen)";
   if (const reconstruct::ColourMarkerTracker* ct = fe.colour_tracker(); ct && ct->stats().relabelled > 0)
     out << "; colour identities lost and labelled afresh " << ct->stats().relabelled << " times";
+  if (const reconstruct::ColourMarkerTracker* ct = fe.colour_tracker(); ct && ct->stats().exchanged > 0)
+    out << "; " << ct->stats().exchanged << " swapped colour identities put right";
   out << "\n";
   if (view) {
     const DisplayStats d = view->display_stats();

@@ -425,6 +425,8 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
       if (st.relabelled > 0)
         out << "; identities lost and labelled afresh " << st.relabelled
             << (st.relabelled == 1 ? " time" : " times");
+      if (st.exchanged > 0)
+        out << "; " << st.exchanged << " swapped identities of same-coloured markers put right";
       out << "\n";
     }
   }

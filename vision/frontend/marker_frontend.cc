@@ -117,6 +117,7 @@ MarkerFrontEnd::MarkerFrontEnd(const CameraRig& rig, const reconstruct::Tracking
     for (const reconstruct::TrackedMarker& m : spec.markers) marker_colour.push_back(m.colour_id);
     reconstruct::ColourTrackerOptions tracker_options;
     tracker_options.triangulation = options.triangulation;
+    tracker_options.sphere_radius_m = spec.sphere_radius_m;
     impl_->colour_tracker.emplace(rig, marker_colour, reference_layout, tracker_options);
     for (CameraState& s : impl_->cameras)
       s.colours = detect::ColourMarkerDetector::Create(colour_options);

@@ -19,11 +19,13 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 struct Blob {
   Eigen::Vector2d px = Eigen::Vector2d::Zero();
   Eigen::Vector2d xy = Eigen::Vector2d::Zero();  // undistorted normalised
+  double size_px = 0.0;  // 0: unknown
   bool ok = false;
 };
 
 struct Candidate {
   std::vector<int> blob_of_entry;  // per camera entry: blob index or -1
+  std::vector<bool> sliver_of_entry;  // per camera entry: that blob is a sliver
   int views = 0;
   bool in_gate = false;  // near a tracked marker's predicted position
   double prediction_distance = kInf;  // to the nearest such position (metres)
@@ -116,6 +118,9 @@ std::string ColourTrackerOptions::Check() const {
   if (!(start_margin >= 1)) return "start_margin must be >= 1";
   if (!(min_separation_m >= 0)) return "min_separation_m must be >= 0";
   if (relabel_after_frames < 0) return "relabel_after_frames must be >= 0";
+  if (!(max_acceleration_m_s2 > 0)) return "max_acceleration_m_s2 must be > 0";
+  if (!(sphere_radius_m >= 0) || !std::isfinite(sphere_radius_m)) return "sphere_radius_m must be >= 0";
+  if (!(min_size_ratio >= 0 && max_size_ratio > min_size_ratio)) return "need 0 <= min_size_ratio < max_size_ratio";
   return triangulation.Check();
 }
 
@@ -160,13 +165,14 @@ ColourMarkerTracker::ColourMarkerTracker(const CameraRig& rig, std::vector<int> 
   layout_radius_ = std::sqrt(layout_radius_ / std::max(n, 1));
 }
 
-int ColourMarkerTracker::LayoutInliers(const std::vector<std::vector<Point>>& points,
-                                       const std::vector<int>& point_of_marker) const {
+ColourMarkerTracker::LayoutFit ColourMarkerTracker::FitLayout(
+    const std::vector<std::vector<Point>>& points, const std::vector<int>& point_of_marker) const {
+  LayoutFit fit;
+  fit.distance.assign(point_of_marker.size(), std::numeric_limits<double>::quiet_NaN());
   std::vector<int> ks;
   for (int k = 0; k < static_cast<int>(point_of_marker.size()); ++k)
     if (point_of_marker[k] >= 0 && layout_.col(k).allFinite()) ks.push_back(k);
   std::vector<char> keep(ks.size(), 1);
-  int count = 0;
   // Fit on all, then on those within 2 tau, then count those within tau.
   for (int round = 0; round < 3; ++round) {
     std::vector<Eigen::Vector3d> ref, pts;
@@ -177,17 +183,61 @@ int ColourMarkerTracker::LayoutInliers(const std::vector<std::vector<Point>>& po
       }
     double residual = 0;
     const Eigen::Matrix4d t = SimilarityFit(ref, pts, &residual);
-    if (!(residual < kInf)) return count;
+    if (!(residual < kInf)) return fit;  // the previous round's fit, if any
+    fit.transform = t;
+    fit.ok = true;
     const double tau = (round == 0 ? 2.0 : 1.0) * 0.15 * layout_radius_ * t.topLeftCorner<3, 3>().col(0).norm();
-    count = 0;
+    fit.inliers = 0;
+    fit.tolerance_m = tau;
     for (std::size_t i = 0; i < ks.size(); ++i) {
       const int k = ks[i];
-      const Eigen::Vector3d x = t.topLeftCorner<3, 3>() * layout_.col(k) + t.topRightCorner<3, 1>();
-      keep[i] = (points[ColourIndex(k)][point_of_marker[k]].x - x).norm() <= tau;
-      count += keep[i];
+      const double d = (points[ColourIndex(k)][point_of_marker[k]].x - fit.Place(layout_.col(k))).norm();
+      keep[i] = d <= tau;
+      fit.inliers += keep[i];
+      fit.distance[k] = d;
     }
   }
-  return count;
+  return fit;
+}
+
+std::vector<int> ColourMarkerTracker::SwappedIdentities(const std::vector<std::vector<Point>>& points,
+                                                        const std::vector<int>& point_of_marker,
+                                                        const LayoutFit& fit) const {
+  std::vector<int> exchanged;
+  if (!fit.ok) return exchanged;
+  const int m = static_cast<int>(marker_colour_.size());
+  for (std::size_t c = 0; c < colours_.size(); ++c) {
+    std::vector<int> ks;
+    for (int k = 0; k < m; ++k)
+      if (ColourIndex(k) == static_cast<int>(c) && point_of_marker[k] >= 0 && layout_.col(k).allFinite())
+        ks.push_back(k);
+    if (ks.size() < 2) continue;
+    const int n = static_cast<int>(ks.size());
+    // cost[i][j]: marker ks[i]'s place in the layout to the point of marker ks[j].
+    std::vector<std::vector<double>> cost(n, std::vector<double>(n));
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        cost[i][j] = (points[c][point_of_marker[ks[j]]].x - fit.Place(layout_.col(ks[i]))).norm();
+    const std::vector<int> best = Assign(cost, n);
+    double now = 0, after = 0;
+    for (int i = 0; i < n; ++i) {
+      now += cost[i][i];
+      after += best[i] >= 0 ? cost[i][best[i]] : kInf;
+    }
+    if (!(now > 2 * fit.tolerance_m && after < 0.5 * now)) continue;
+    if (exchanged.empty()) exchanged = point_of_marker;
+    for (int i = 0; i < n; ++i) exchanged[ks[i]] = point_of_marker[ks[best[i]]];
+  }
+  return exchanged;
+}
+
+void ColourMarkerTracker::ForgetMarker(int k) {
+  last_[k] = before_last_[k] = Eigen::Vector3d::Zero();
+  since_last_s_[k] = last_step_s_[k] = 0.0;
+  frames_lost_[k] = 0;
+  seen_once_[k] = seen_twice_[k] = false;
+  snapshot_valid_[k].assign(marker_colour_.size(), false);
+  for (std::vector<bool>& valid : snapshot_valid_) valid[k] = false;
 }
 
 void ColourMarkerTracker::ForgetMarkers() {
@@ -214,6 +264,7 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
       if (o.marker.value != colour || !o.pixel_px.allFinite()) continue;
       Blob b;
       b.px = o.pixel_px;
+      b.size_px = o.size_px > 0 && std::isfinite(o.size_px) ? o.size_px : 0.0;
       if (const auto ray = cam.camera.Unproject(o.pixel_px)) {
         b.xy = ray->head<2>();
         b.ok = true;
@@ -222,6 +273,15 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
     }
   }
   const double gate = options_.max_pair_error_px;
+  // A blob too small for a whole sphere at x (seen from camera entry e): a sliver.
+  auto sliver = [&](int e, const Blob& b, const Eigen::Vector3d& x) {
+    if (!(options_.sphere_radius_m > 0) || !(b.size_px > 0)) return false;
+    const RigCamera& cam = rig_.camera(per_camera[e].camera);
+    const double z = (cam.cam_from_world * x).z();
+    if (!(z > options_.sphere_radius_m)) return false;
+    const double whole = cam.camera.fx() * options_.sphere_radius_m / z;
+    return b.size_px < options_.min_size_ratio * whole || b.size_px > options_.max_size_ratio * whole;
+  };
   std::vector<Candidate> candidates;
   for (int i = 0; i < entries; ++i) {
     for (int j = i + 1; j < entries; ++j) {
@@ -237,7 +297,15 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
           const double ea = ReprojectionError(rig_, ci, x, blobs[i][a].px);
           const double eb = ReprojectionError(rig_, cj, x, blobs[j][b].px);
           if (!(ea < gate && eb < gate)) continue;
+          const bool sliver_a = sliver(i, blobs[i][a], x), sliver_b = sliver(j, blobs[j][b], x);
+          if (sliver_a && sliver_b) {  // two slivers: a fringe or a ghost
+            ++stats_.slivers;
+            continue;
+          }
           Candidate c;
+          c.sliver_of_entry.assign(entries, false);
+          c.sliver_of_entry[i] = sliver_a;
+          c.sliver_of_entry[j] = sliver_b;
           c.blob_of_entry.assign(entries, -1);
           c.blob_of_entry[i] = a;
           c.blob_of_entry[j] = b;
@@ -256,6 +324,7 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
             }
             if (best >= 0) {
               c.blob_of_entry[k] = best;
+              c.sliver_of_entry[k] = sliver(k, blobs[k][best], x);
               ++c.views;
               c.error_px += best_e;
             }
@@ -265,6 +334,11 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
             if (p.colour != colour || !p.tracked || !(d < p.gate_m)) continue;
             c.in_gate = true;
             c.prediction_distance = std::min(c.prediction_distance, d);
+          }
+          // A pair with a sliver only continues a tracked marker: it labels no marker anew.
+          if ((sliver_a || sliver_b) && !c.in_gate) {
+            ++stats_.slivers;
+            continue;
           }
           candidates.push_back(std::move(c));
         }
@@ -289,9 +363,19 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
     for (int e = 0; e < entries && free; ++e)
       if (c.blob_of_entry[e] >= 0 && used[e].count(c.blob_of_entry[e])) free = false;
     if (!free) continue;
+    // Slivers take no part when two or more whole views remain (they stay used: they are
+    // this sphere's).
+    int whole = 0;
+    for (int e = 0; e < entries; ++e) whole += c.blob_of_entry[e] >= 0 && !c.sliver_of_entry[e];
     std::vector<PointView> views;
-    for (int e = 0; e < entries; ++e)
-      if (c.blob_of_entry[e] >= 0) views.push_back({per_camera[e].camera, blobs[e][c.blob_of_entry[e]].px});
+    for (int e = 0; e < entries; ++e) {
+      if (c.blob_of_entry[e] < 0) continue;
+      if (whole >= 2 && c.sliver_of_entry[e]) {
+        ++stats_.slivers;
+        continue;
+      }
+      views.push_back({per_camera[e].camera, blobs[e][c.blob_of_entry[e]].px});
+    }
     TriangulationResult r = TriangulatePoint(rig_, views, options_.triangulation);
     if (!r.ok()) continue;
     for (int e = 0; e < entries; ++e)
@@ -468,19 +552,70 @@ bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by
 }
 
 void ColourMarkerTracker::LabelLateMarkers(const std::vector<std::vector<Point>>& points,
+                                           const std::vector<Prediction>& predictions,
                                            std::vector<int>* point_of_marker) const {
   // Markers never labelled (hidden at the start) or lost for longer than the prediction
   // lasts: predicted by the motion of their neighbours. A lost marker: the rigid transform
   // that takes its (up to 6) nearest markers from the frame where it was last seen to this
   // frame, applied to its last position. A never-seen one: the layout, fitted to this frame's
   // labelled markers (a similarity). The nearest free point of its colour within max_gate_m is
-  // taken if no other free point of that colour is within twice its distance.
+  // taken if no other free point of that colour is within twice its distance, and if no other
+  // unlabelled marker of its colour is expected nearer that point (two markers of one colour
+  // hidden at once: the first one looked for must not take the other's point).
   const int m = static_cast<int>(marker_colour_.size());
   auto taken = [&](int c, int p) {
     for (int j = 0; j < m; ++j)
       if (ColourIndex(j) == c && (*point_of_marker)[j] == p) return true;
     return false;
   };
+  auto current = [&](int j) { return points[ColourIndex(j)][(*point_of_marker)[j]].x; };
+  // The layout fitted to the markers labelled so far (similarity, robust: limbs in another
+  // pose are outliers), once.
+  std::optional<LayoutFit> layout_fit;
+  auto from_layout = [&](int k) -> std::optional<Eigen::Vector3d> {
+    if (layout_.cols() == 0 || !layout_.col(k).allFinite()) return std::nullopt;
+    if (!layout_fit) {
+      layout_fit = LayoutFit();
+      std::vector<Eigen::Vector3d> ref, pts;
+      for (int j = 0; j < m; ++j)
+        if ((*point_of_marker)[j] >= 0 && layout_.col(j).allFinite()) {
+          ref.push_back(layout_.col(j));
+          pts.push_back(current(j));
+        }
+      double residual = kInf;
+      layout_fit->transform = SimilarityFit(ref, pts, &residual);
+      layout_fit->ok = residual < kInf;
+    }
+    if (!layout_fit->ok) return std::nullopt;
+    return layout_fit->Place(layout_.col(k));
+  };
+  // A lost marker where its nearest markers (at the time it was last seen, labelled in both
+  // frames) moved it.
+  auto from_neighbours = [&](int k) -> std::optional<Eigen::Vector3d> {
+    std::vector<std::pair<double, int>> near;
+    for (int j = 0; j < m; ++j)
+      if (j != k && snapshot_valid_[k][j] && (*point_of_marker)[j] >= 0)
+        near.emplace_back((snapshot_[k].col(j) - last_[k]).norm(), j);
+    if (near.size() < 3) return std::nullopt;
+    std::sort(near.begin(), near.end());
+    near.resize(std::min<std::size_t>(near.size(), 6));
+    Eigen::Matrix3Xd a(3, near.size()), b(3, near.size());
+    for (std::size_t i = 0; i < near.size(); ++i) {
+      a.col(i) = snapshot_[k].col(near[i].second);
+      b.col(i) = current(near[i].second);
+    }
+    const Eigen::Matrix4d t = Eigen::umeyama(a, b, false);
+    return Eigen::Vector3d(t.topLeftCorner<3, 3>() * last_[k] + t.topRightCorner<3, 1>());
+  };
+  auto lost = [&](int k) { return seen_once_[k] && frames_lost_[k] >= options_.max_prediction_frames; };
+  // Where every unlabelled marker is expected now (first guess), before any is labelled late.
+  std::vector<std::optional<Eigen::Vector3d>> expected(m);
+  for (int k = 0; k < m; ++k) {
+    if ((*point_of_marker)[k] >= 0) continue;
+    if (lost(k)) expected[k] = from_neighbours(k);
+    else if (seen_once_[k] && predictions[k].gate_m > 0) expected[k] = predictions[k].x;
+    if (!expected[k] && (!seen_once_[k] || lost(k))) expected[k] = from_layout(k);
+  }
   auto take_nearest = [&](int k, const Eigen::Vector3d& x) {
     const int c = ColourIndex(k);
     int found = -1;
@@ -496,31 +631,22 @@ void ColourMarkerTracker::LabelLateMarkers(const std::vector<std::vector<Point>>
         d2 = d;
       }
     }
-    if (found >= 0 && d1 < options_.max_gate_m && !(d2 < 2.0 * d1)) (*point_of_marker)[k] = found;
+    if (found < 0 || !(d1 < options_.max_gate_m) || d2 < 2.0 * d1) return;
+    const Prediction& p = predictions[k];
+    if (p.moving && (points[c][found].x - p.moving_x).norm() >
+                        options_.min_gate_m + 0.5 * options_.max_acceleration_m_s2 * p.elapsed_s * p.elapsed_s)
+      return;  // not where its motion can have taken it
+    for (int j = 0; j < m; ++j)
+      if (j != k && ColourIndex(j) == c && (*point_of_marker)[j] < 0 && expected[j] &&
+          (points[c][found].x - *expected[j]).norm() < d1)
+        return;  // another marker of this colour is expected nearer
+    (*point_of_marker)[k] = found;
   };
-  auto current = [&](int j) { return points[ColourIndex(j)][(*point_of_marker)[j]].x; };
-  std::optional<Eigen::Matrix4d> layout_fit;
   for (int k = 0; k < m; ++k) {
     if ((*point_of_marker)[k] >= 0) continue;
-    const bool lost = seen_once_[k] && frames_lost_[k] >= options_.max_prediction_frames;
-    if (seen_once_[k] && !lost) continue;
-    if (lost) {
-      // Nearest markers (at the time k was last seen) labelled in both frames.
-      std::vector<std::pair<double, int>> near;
-      for (int j = 0; j < m; ++j)
-        if (j != k && snapshot_valid_[k][j] && (*point_of_marker)[j] >= 0)
-          near.emplace_back((snapshot_[k].col(j) - last_[k]).norm(), j);
-      if (near.size() >= 3) {
-        std::sort(near.begin(), near.end());
-        near.resize(std::min<std::size_t>(near.size(), 6));
-        Eigen::Matrix3Xd a(3, near.size()), b(3, near.size());
-        for (std::size_t i = 0; i < near.size(); ++i) {
-          a.col(i) = snapshot_[k].col(near[i].second);
-          b.col(i) = current(near[i].second);
-        }
-        const Eigen::Matrix4d t = Eigen::umeyama(a, b, false);
-        take_nearest(k, t.topLeftCorner<3, 3>() * last_[k] + t.topRightCorner<3, 1>());
-      }
+    if (seen_once_[k] && !lost(k)) continue;
+    if (lost(k)) {
+      if (const auto x = from_neighbours(k)) take_nearest(k, *x);
       // Not found there (its neighbours then may be limbs that moved otherwise): where the
       // layout, fitted to this frame, puts it, as for a marker never seen.
       if ((*point_of_marker)[k] >= 0 || layout_.cols() == 0) continue;
@@ -531,19 +657,7 @@ void ColourMarkerTracker::LabelLateMarkers(const std::vector<std::vector<Point>>
       if (points[c].size() == 1 && !taken(c, 0)) (*point_of_marker)[k] = 0;
       continue;
     }
-    if (!layout_.col(k).allFinite()) continue;
-    if (!layout_fit) {
-      std::vector<Eigen::Vector3d> ref, pts;
-      for (int j = 0; j < m; ++j)
-        if ((*point_of_marker)[j] >= 0 && layout_.col(j).allFinite()) {
-          ref.push_back(layout_.col(j));
-          pts.push_back(current(j));
-        }
-      double residual = kInf;
-      layout_fit = SimilarityFit(ref, pts, &residual);
-      if (!(residual < kInf)) return;
-    }
-    take_nearest(k, layout_fit->topLeftCorner<3, 3>() * layout_.col(k) + layout_fit->topRightCorner<3, 1>());
+    if (const auto x = from_layout(k)) take_nearest(k, *x);
   }
 }
 
@@ -607,13 +721,13 @@ std::vector<FrameTriangulation> ColourMarkerTracker::TrackBackward(
   };
   // The labelled frame may lack markers the forward pass found a few frames later (outliers of
   // the layout fit, hidden ones): the pass starts from the frame with the most markers within
-  // kBackwardLookAhead frames of it (the first such), and adds, in the frames from the labelled
+  // kBackwardLookAhead frames of it (the last such: the longest reach back for markers found late), and adds, in the frames from the labelled
   // one to that one, what the forward pass left missing.
   const long last = std::min<long>({start + kBackwardLookAhead, static_cast<long>(tracked.size()) - 1,
                                     static_cast<long>(frames.size()) - 1});
   long from = start;
   for (long f = start + 1; f <= last; ++f)
-    if (count(f) > count(from)) from = f;
+    if (count(f) >= count(from)) from = f;
   if (from == 0) return {};
   ColourMarkerTracker back(rig_, marker_colour_, layout_, options_);
   // Seeded by that frame and the (up to) two after it, latest first: the constant-velocity
@@ -665,6 +779,11 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
       p.x += (last_[k] - before_last_[k]) / last_step_s_[k] * elapsed;
     p.gate_m = std::clamp(options_.max_speed_m_s * elapsed, options_.min_gate_m, options_.max_gate_m);
     p.tracked = frames_lost_[k] < options_.max_prediction_frames;
+    p.elapsed_s = elapsed;
+    if (seen_twice_[k] && last_step_s_[k] > 0) {
+      p.moving = true;
+      p.moving_x = last_[k] + (last_[k] - before_last_[k]) / last_step_s_[k] * elapsed;
+    }
   }
   std::vector<std::vector<Point>> points(num_colours);
   long total_points = 0;
@@ -675,13 +794,8 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
   // point_of_marker[k]: index into points[colour of k], or -1.
   std::vector<int> point_of_marker(m, -1);
   // Step 4, or step 7 after the first labelling.
-  auto label = [&](std::vector<int>* labels) {
-    const bool relabelling = stats_.start_frame >= 0;
-    started_ = Start(points, labels);
-    if (relabelling && started_) ++stats_.relabelled;
-  };
   if (!started_) {
-    label(&point_of_marker);
+    started_ = Start(points, &point_of_marker);
   } else {
     for (int c = 0; c < num_colours; ++c) {
       std::vector<int> ks;
@@ -701,7 +815,7 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
       for (std::size_t i = 0; i < ks.size(); ++i) point_of_marker[ks[i]] = a[i];
     }
     const std::vector<int> before_late = point_of_marker;  // -1: none yet, or labelled late
-    LabelLateMarkers(points, &point_of_marker);
+    LabelLateMarkers(points, predictions, &point_of_marker);
     // Two markers of different colours are never at one place: a blob of one colour at the rim
     // of a sphere of another (its colour blended with what is behind it) in two cameras
     // triangulates as a point of that colour at that sphere. Of two markers whose points are
@@ -742,15 +856,50 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
     int tracked_now = 0;
     for (int k = 0; k < m; ++k) tracked_now += point_of_marker[k] >= 0 ? 1 : 0;
     bool poor = tracked_now < std::max(2, m / 4);
-    if (!poor && options_.relabel_after_frames > 0 && layout_.cols() > 0 && tracked_now >= 4)
-      poor = LayoutInliers(points, point_of_marker) < std::max(4, (tracked_now + 1) / 2);
+    std::vector<int> exchanged;  // the identities with swapped ones exchanged (empty: none)
+    if (!poor && options_.relabel_after_frames > 0 && layout_.cols() > 0 && tracked_now >= 4) {
+      const LayoutFit fit = FitLayout(points, point_of_marker);
+      exchanged = SwappedIdentities(points, point_of_marker, fit);
+      poor = fit.inliers < std::max(4, (tracked_now + 1) / 2) || !exchanged.empty();
+    }
+    const bool lost_most = tracked_now < std::max(2, m / 4);
     poor = poor && EnoughToLabel(points);
     poorly_tracked_frames_ = poor ? poorly_tracked_frames_ + 1 : 0;
+    std::vector<int> fresh(m, -1);
     if (options_.relabel_after_frames > 0 && poorly_tracked_frames_ >= options_.relabel_after_frames) {
-      poorly_tracked_frames_ = 0;
-      ForgetMarkers();
-      point_of_marker.assign(m, -1);
-      label(&point_of_marker);
+      if (!exchanged.empty()) {
+        // Same-coloured markers that fit the layout far better exchanged: exchanged.
+        for (int k = 0; k < m; ++k)
+          if (exchanged[k] != point_of_marker[k]) {
+            ForgetMarker(k);
+            ++stats_.exchanged;
+          }
+        point_of_marker = exchanged;
+        poorly_tracked_frames_ = 0;
+      } else if (Start(points, &fresh)) {
+        // A labelling that contradicts the tracking replaces it; one that agrees with it only
+        // adds the markers the tracking lacks. No clear labelling (Start refused): the tracking
+        // goes on, and the next frame tries again.
+        poorly_tracked_frames_ = 0;
+        bool contradicts = false;
+        for (int k = 0; k < m && !contradicts; ++k) {
+          if (fresh[k] < 0 || fresh[k] == point_of_marker[k]) continue;
+          contradicts = point_of_marker[k] >= 0;
+          for (int j = 0; j < m && !contradicts; ++j)
+            contradicts = j != k && ColourIndex(j) == ColourIndex(k) && point_of_marker[j] == fresh[k];
+        }
+        if (contradicts) {
+          ForgetMarkers();
+          point_of_marker = fresh;
+        } else {
+          for (int k = 0; k < m; ++k)
+            if (point_of_marker[k] < 0 && fresh[k] >= 0) {
+              ForgetMarker(k);
+              point_of_marker[k] = fresh[k];
+            }
+        }
+        if (contradicts || lost_most) ++stats_.relabelled;
+      }
     }
   }
 

@@ -29,7 +29,7 @@
 //     of its nearest markers since it was last seen; one hidden at the start (or an outlier of
 //     the layout fit) where the layout, fitted to the frame's labelled markers, puts it. It
 //     takes the nearest free point of its colour within max_gate_m, if no other is within twice
-//     that distance.
+//     that distance and no other unlabelled marker of its colour is expected nearer that point.
 //     (A lost marker not found there is then looked for where the layout puts it.)
 //  6. one place, one colour: two markers of different colours closer than min_separation_m
 //     are one sphere and a colour fringe at its rim (a magenta sphere over brown skin has a
@@ -39,9 +39,13 @@
 //  7. relabelling: when for relabel_after_frames frames in a row there are points enough to
 //     label a first frame but fewer than a quarter of the markers (at least 2) are tracked, or
 //     (with a layout) fewer than half of the tracked ones fit the layout under one similarity
-//     transform (as in step 4), the identities are lost or swapped (the performer left the
-//     volume and came back, a jump in the video): the frame is labelled afresh as in step 4,
-//     and the tracking restarts from it.
+//     transform (as in step 4), or some colour's tracked markers fit it far better with their
+//     identities exchanged, the identities are lost or swapped (the performer left the volume
+//     and came back, a jump in the video, two markers of one colour confused): swapped ones are
+//     exchanged; otherwise the frame is labelled afresh as in step 4. A fresh labelling that
+//     contradicts the tracking replaces it (the tracking restarts from it); one that agrees only
+//     adds the markers the tracking lacks; none (an ambiguous frame): the tracking goes on and
+//     the next frame tries again.
 // Offline, TrackBackward tracks the frames before the labelled one backwards in time.
 // A marker seen by fewer than two cameras, or whose point is outside its gate, is missing in
 // that frame: never guessed.
@@ -70,6 +74,20 @@ struct ColourTrackerOptions {
   double min_separation_m = 0.08;    // markers of different colours are never closer than this
                                      // (closer: one is a colour fringe of the other's sphere)
   int relabel_after_frames = 15;     // step 7 (0: never)
+  // Step 5: a lost marker with a velocity takes no point farther from where that velocity takes
+  // it than min_gate_m + max_acceleration_m_s2 t^2 / 2 (t: time since it was seen; the bound
+  // fades as t grows past max_gate_m).
+  double max_acceleration_m_s2 = 50.0;
+  // Slivers: with the spheres' radius known (> 0), a blob whose size (Observation2D::size_px)
+  // is less than min_size_ratio (or more than max_size_ratio) of a whole sphere's at the
+  // candidate point's depth is a colour fringe or a sphere mostly hidden (whose centroid is off
+  // by pixels): a pair of two slivers is no candidate, and a point seen whole by two or more
+  // cameras is triangulated without its slivers. Measured on rendered trots: blobs within
+  // 0.3 px of the true centre have size ratios of 0.95-1.05; those 1-3 px off, about 0.80
+  // (median); 3 px or more, 0.60.
+  double sphere_radius_m = 0.0;
+  double min_size_ratio = 0.6;
+  double max_size_ratio = 1.6;
   TriangulationOptions triangulation;
   std::string Check() const;         // empty if valid, else what is wrong
 };
@@ -84,7 +102,10 @@ struct ColourTrackerStats {
   int start_inliers = 0;         // markers labelled at the start
   double start_second_residual_m = 0;  // the second-best labelling's (0: unique colours)
   long separation_conflicts = 0;  // markers of two colours at one place (the weaker one dropped)
+  long slivers = 0;              // sliver pairs refused, sliver views left out (sphere_radius_m)
   long relabelled = 0;           // step 7: frames labelled afresh after the identities were lost
+  long exchanged = 0;            // step 7: markers whose identity was exchanged with another's
+                                 // of their colour (swapped identities put right)
 };
 
 class ColourMarkerTracker {
@@ -137,6 +158,10 @@ class ColourMarkerTracker {
     double gate_m = 0.0;  // 0: no prediction
     bool tracked = false;  // lost for less than max_prediction_frames (a constant-velocity
                            // prediction; else only where it was last seen, which may be stale)
+    // Where the marker's last velocity takes it, however long it has been lost (with a velocity).
+    bool moving = false;
+    Eigen::Vector3d moving_x = Eigen::Vector3d::Zero();
+    double elapsed_s = 0.0;  // since it was last seen
   };
   std::vector<Point> PointsOfColour(const std::vector<FrameObservations>& per_camera, int colour,
                                     const std::vector<Prediction>& predictions);
@@ -146,6 +171,7 @@ class ColourMarkerTracker {
   // colour counted up to its number of markers.
   bool EnoughToLabel(const std::vector<std::vector<Point>>& points_by_colour) const;
   void LabelLateMarkers(const std::vector<std::vector<Point>>& points,
+                        const std::vector<Prediction>& predictions,
                         std::vector<int>* point_of_marker) const;
   int ColourIndex(int marker) const;
   // Takes markers' known positions as this time step's (valid ones seen, the others not):
@@ -154,12 +180,30 @@ class ColourMarkerTracker {
   // Marker k seen now at x, elapsed seconds after it was last seen.
   void Remember(int k, const Eigen::Vector3d& x, double elapsed);
   void Snapshot(const std::vector<int>& seen_now, const Eigen::Matrix3Xd& positions);
-  // Forgets every marker's history (step 7).
+  // Forgets every marker's history, or one marker's (step 7).
   void ForgetMarkers();
-  // How many of the markers with a point fit the layout under one similarity transform
-  // (robust fit, within 15 % of the layout's RMS radius), step 7.
-  int LayoutInliers(const std::vector<std::vector<Point>>& points,
-                    const std::vector<int>& point_of_marker) const;
+  void ForgetMarker(int k);
+  // Step 7 and LabelLateMarkers: the layout fitted robustly to the markers with a point (a
+  // similarity: fitted to all, then to those within twice the tolerance, 15 % of the layout's RMS
+  // radius; inliers: those within it).
+  struct LayoutFit {
+    bool ok = false;  // 4 or more markers with a point and a known layout position
+    Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // layout -> world
+    int inliers = 0;
+    double tolerance_m = 0.0;  // the inlier tolerance, in the world's scale
+    std::vector<double> distance;  // per marker: from where the fit puts it (NaN: no point)
+    Eigen::Vector3d Place(const Eigen::Vector3d& layout_x) const {
+      return transform.topLeftCorner<3, 3>() * layout_x + transform.topRightCorner<3, 1>();
+    }
+  };
+  LayoutFit FitLayout(const std::vector<std::vector<Point>>& points,
+                      const std::vector<int>& point_of_marker) const;
+  // Step 7: the identities with those of same-coloured markers exchanged where that fits the
+  // layout far better (per colour, the optimal assignment of the markers' points to their places
+  // in the fitted layout: less than half the summed distance of the current one, which exceeds
+  // twice the fit's tolerance); empty if no colour is so.
+  std::vector<int> SwappedIdentities(const std::vector<std::vector<Point>>& points,
+                                     const std::vector<int>& point_of_marker, const LayoutFit& fit) const;
 
   CameraRig rig_;
   std::vector<int> marker_colour_;

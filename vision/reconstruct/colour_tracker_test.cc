@@ -83,8 +83,11 @@ struct Trouble {
   int hidden = -1;                  // this marker is seen by no camera then
   int fringe_at = -1;               // a blob of the hidden marker's colour at this marker's
                                     // sphere (2 px off its centre) in every camera then
+  int fringe_from = 0, fringe_frames = 1 << 20;  // the fringe only in frames
+                                    // [first_frame + fringe_from, ... + fringe_frames)
   double start_drop = 0.0;          // views dropped in the first start_frames frames
   int start_frames = 0;
+  std::vector<int> hidden_before;   // per marker (optional): seen by no camera before this frame
 };
 
 // The views of one frame (per camera) and how many cameras saw each marker.
@@ -109,12 +112,14 @@ FrameViews RenderFrame(const CameraRig& rig, const Eigen::Matrix3Xd& truth, cons
     obs.frame_index = f;
     for (int k = 0; k < m; ++k) {
       if (u01(rng) < drop || (troubled && k == trouble.hidden)) continue;
+      if (k < static_cast<int>(trouble.hidden_before.size()) && f < trouble.hidden_before[k]) continue;
       const auto p = rig.Project(CameraId(c), truth.col(k));
       if (!p) continue;
       obs.observations.push_back({MarkerId(colours[k]), *p + Eigen::Vector2d(noise(rng), noise(rng)), 1.0});
       ++fv.views[k];
     }
-    if (troubled && trouble.fringe_at >= 0)
+    const int into = f - trouble.first_frame - trouble.fringe_from;
+    if (troubled && trouble.fringe_at >= 0 && into >= 0 && into < trouble.fringe_frames)
       if (const auto p = rig.Project(CameraId(c), truth.col(trouble.fringe_at)))
         obs.observations.push_back({MarkerId(colours[trouble.hidden]), *p + Eigen::Vector2d(2.0, 0.0), 1.0});
     for (int g = 0; g < ghosts; ++g)  // a blob of a marker colour somewhere in the image
@@ -218,8 +223,8 @@ TEST(ColourTrackerTest, ThreeCamerasTrackEverySharedColourWithoutSwaps) {
 // identities are lost; with relabelling a frame 15 frames later is labelled afresh. Measured:
 // without relabelling 0 of 1244 values after the jump tracked; with it 942, and from frame 80
 // on 932 of 932, none swapped, RMS 1.24 mm. After a jump by 0.7 m with a turn of 1.6 rad the
-// tracker follows the markers with swapped identities (351 swapped values from frame 80 on);
-// the layout check relabels: 932 of 932, none swapped.
+// tracker follows two pairs of same-coloured markers with swapped identities (233 swapped
+// values from frame 80 on); the layout check exchanges them: 932 of 932, none swapped.
 TEST(ColourTrackerTest, LostIdentitiesAreLabelledAfresh) {
   const CameraRig rig = RingRig({0, 120, 240});
   Motion motion = MakeMotion(16, 7);
@@ -230,7 +235,7 @@ TEST(ColourTrackerTest, LostIdentitiesAreLabelledAfresh) {
   const Eigen::Matrix3Xd layout = LayoutOf(motion.rest, 3);
   struct Result {
     TrackRun before, after, settled;  // frames < 60, >= 60, >= 80
-    long relabelled = 0;
+    long relabelled = 0, exchanged = 0;
   };
   auto run = [&](int relabel_after_frames, const Motion& motion) {
     ColourTrackerOptions options;
@@ -250,6 +255,7 @@ TEST(ColourTrackerTest, LostIdentitiesAreLabelledAfresh) {
     }
     r.settled.rms_m = r.settled.tracked ? std::sqrt(sse_settled / r.settled.tracked) : 0.0;
     r.relabelled = tracker.stats().relabelled;
+    r.exchanged = tracker.stats().exchanged;
     EXPECT_EQ(tracker.stats().start_frame, r.before.frames_before_start);  // the first labelling stays
     return r;
   };
@@ -263,12 +269,12 @@ TEST(ColourTrackerTest, LostIdentitiesAreLabelledAfresh) {
   const Result swapped_off = run(0, turned);
   const Result swapped_on = run(15, turned);
   std::printf("jump with a turn: without relabelling %d of %d tracked from frame 80 on, %d swapped; "
-              "with it %d of %d, %d swapped, RMS %.2f mm, relabelled %ld time(s)\n",
+              "with it %d of %d, %d swapped, RMS %.2f mm, relabelled %ld time(s), %ld identities exchanged\n",
               swapped_off.settled.eligible_tracked, swapped_off.settled.eligible, swapped_off.settled.swaps,
               swapped_on.settled.eligible_tracked, swapped_on.settled.eligible, swapped_on.settled.swaps,
-              1000 * swapped_on.settled.rms_m, swapped_on.relabelled);
+              1000 * swapped_on.settled.rms_m, swapped_on.relabelled, swapped_on.exchanged);
   EXPECT_GT(swapped_off.settled.swaps, 100);
-  EXPECT_GE(swapped_on.relabelled, 1);
+  EXPECT_GE(swapped_on.exchanged, 2);  // swapped pairs, exchanged without a fresh labelling
   EXPECT_EQ(swapped_on.settled.swaps, 0);
   EXPECT_GE(swapped_on.settled.eligible_tracked, 0.95 * swapped_on.settled.eligible);
   std::printf("jump at frame 60: without relabelling %d of %d values tracked after it (%d swapped); "
@@ -341,6 +347,94 @@ TEST(ColourTrackerTest, ColourFringeAtAnotherSphereIsNotTakenForAHiddenMarker) {
   EXPECT_GE(after.eligible_tracked, 0.98 * after.eligible);
 }
 
+// Two markers of one colour hidden at the start: when the second of them (in marker order)
+// comes into view, the first one, looked for where the layout puts it, must not take its point
+// (the horse's two violet markers, left and right of the body, swapped this way for good on a
+// take with nearer cameras). Measured (the pair 0.30 m apart): before the rule 38 values
+// swapped and 29 of 116 found; with it none swapped, 116 of 116 found. (This take also made
+// step 7 fire on a correct tracking at frame 42, where no clear fresh labelling was found: the
+// tracker used to drop every marker until one was, 22 frames; now the tracking goes on.)
+TEST(ColourTrackerTest, TwoHiddenMarkersOfOneColourDoNotTakeEachOthersPoint) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  const Motion motion = MakeMotion(16, 7);
+  // The colour whose two markers are nearest each other.
+  int c = 0;
+  for (int k = 1; k < 8; ++k)
+    if ((motion.rest.col(k) - motion.rest.col(k + 8)).norm() < (motion.rest.col(c) - motion.rest.col(c + 8)).norm())
+      c = k;
+  const double apart = (motion.rest.col(c) - motion.rest.col(c + 8)).norm();
+  ASSERT_LT(apart, 0.5);  // within the gate of the search for a hidden marker
+  Trouble trouble;
+  trouble.hidden_before.assign(16, 0);
+  trouble.hidden_before[c] = 45;      // the first in marker order comes into view last
+  trouble.hidden_before[c + 8] = 15;
+  const std::vector<int> colours = TwoPerColour(16);
+  ColourMarkerTracker tracker(rig, colours, LayoutOf(motion.rest, 3));
+  std::mt19937 rng(11);
+  int swapped = 0, found = 0, seen = 0;
+  for (int f = 0; f < 90; ++f) {
+    const Eigen::Matrix3Xd truth = motion.At(f / 30.0);
+    const FrameViews fv = RenderFrame(rig, truth, colours, f, 0.1, 2, trouble, rng);
+    const FrameTriangulation out = tracker.Track(fv.per_camera, 1.0 / 30.0);
+    for (int k : {c, c + 8}) {
+      const int other = k == c ? c + 8 : c;
+      seen += fv.views[k] >= 2;
+      if (!out.markers.valid[k]) continue;
+      const Eigen::Vector3d x = out.markers.positions_m.col(k);
+      found += fv.views[k] >= 2;
+      swapped += (x - truth.col(other)).norm() < (x - truth.col(k)).norm();
+    }
+  }
+  std::printf("markers %d and %d (one colour, %.2f m apart) hidden until frames 45 and 15: %d of %d values "
+              "found, %d swapped; labelled at frame %ld\n",
+              c, c + 8, apart, found, seen, swapped, tracker.stats().start_frame);
+  EXPECT_LE(tracker.stats().start_frame, 5);
+  EXPECT_EQ(swapped, 0);
+  EXPECT_GE(found, 0.95 * seen);
+}
+
+// A marker lost for 3 frames (the lost-marker search, whose gate is 0.6 m) while a point of its
+// colour shows up for one frame farther from where its own motion takes it than an
+// acceleration of 50 m/s^2 allows (0.47 m after 4 frames; the trot's spread_04 took a ghost
+// 0.55 m off this way): not taken. The fringe of the test above at a marker 0.5-0.6 m away,
+// with the 8 cm rule off to isolate this one. (The bound fades with time: a ghost there for
+// longer is taken a frame later; the 8 cm rule is what stops fringes.)
+TEST(ColourTrackerTest, LostMarkerTakesNoPointItsMotionCannotReach) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  const Motion motion = MakeMotion(16, 7);
+  int far = -1;
+  for (int j = 1; j < 16; ++j) {
+    const double d = (motion.rest.col(j) - motion.rest.col(0)).norm();
+    if (j % 8 != 0 && d > 0.5 && d < 0.6 &&
+        (far < 0 || d < (motion.rest.col(far) - motion.rest.col(0)).norm()))
+      far = j;
+  }
+  ASSERT_GE(far, 0);
+  Trouble trouble;
+  trouble.first_frame = 30;
+  trouble.frames = 15;
+  trouble.hidden = 0;
+  trouble.fringe_at = far;
+  trouble.fringe_from = 3;
+  trouble.fringe_frames = 1;
+  ColourTrackerOptions unbounded;
+  unbounded.min_separation_m = 0;
+  unbounded.max_acceleration_m_s2 = 1e9;
+  ColourTrackerOptions bounded = unbounded;
+  bounded.max_acceleration_m_s2 = ColourTrackerOptions().max_acceleration_m_s2;
+  const TrackRun before = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 90, 0.1, 2,
+                                      11, nullptr, trouble, unbounded);
+  const TrackRun after = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 90, 0.1, 2,
+                                     11, nullptr, trouble, bounded);
+  std::printf("a point of marker 0's colour at marker %d (%.2f m away) while 0 is hidden: without the "
+              "bound %d swaps; with it %d swaps, RMS %.3f mm, recall %d of %d\n",
+              far, (motion.rest.col(far) - motion.rest.col(0)).norm(), before.swaps, after.swaps,
+              1000 * after.rms_m, after.eligible_tracked, after.eligible);
+  EXPECT_GE(before.swaps, 1);
+  EXPECT_EQ(after.swaps, 0);
+  EXPECT_GE(after.eligible_tracked, 0.98 * after.eligible);
+}
+
 // The first frames show too few markers to be labelled; tracked backwards from the labelled
 // frame, they are not lost (offline; Track alone, as `live` uses it, loses them).
 TEST(ColourTrackerTest, FramesBeforeTheLabelledOneAreTrackedBackwards) {
@@ -376,6 +470,62 @@ TEST(ColourTrackerTest, UniqueColoursNeedNoLayout) {
   EXPECT_EQ(r.swaps, 0);
   EXPECT_EQ(r.eligible_tracked, r.eligible);
   EXPECT_LT(r.rms_m, 0.0015);
+}
+
+// A sphere mostly hidden in one camera (a sliver of it seen, whose centroid is 2.5 px off the
+// sphere's centre) is known by its size: with the spheres' radius given, the sliver takes no
+// part and the two whole views give the point. Measured (0.1 px noise): marker 0's RMS 4.14 mm
+// with the sliver, 0.47 mm without it.
+TEST(ColourTrackerTest, SliversOfSpheresTakeNoPartInPoints) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  const Motion motion = MakeMotion(6, 9);
+  const std::vector<int> colours = {0, 1, 2, 3, 4, 5};
+  const double radius = 0.03;
+  auto run = [&](double sphere_radius_m, long* slivers) {
+    ColourTrackerOptions options;
+    options.sphere_radius_m = sphere_radius_m;
+    ColourMarkerTracker tracker(rig, colours, Eigen::Matrix3Xd(), options);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> noise(0.0, 0.1);
+    double sse = 0;
+    int found = 0;
+    for (int f = 0; f < 30; ++f) {
+      const Eigen::Matrix3Xd truth = motion.At(f / 30.0);
+      std::vector<FrameObservations> per_camera;
+      for (int c = 0; c < 3; ++c) {
+        FrameObservations obs;
+        obs.camera = CameraId(c);
+        obs.frame_index = f;
+        const RigCamera& rc = rig.camera(CameraId(c));
+        for (int k = 0; k < 6; ++k) {
+          const auto p = rig.Project(CameraId(c), truth.col(k));
+          if (!p) continue;
+          const double whole = rc.camera.fx() * radius / (rc.cam_from_world * truth.col(k)).z();
+          const bool sliver = k == 0 && c == 2;
+          const Eigen::Vector2d px = *p + Eigen::Vector2d(noise(rng), noise(rng)) +
+                                     (sliver ? Eigen::Vector2d(2.5, 0.0) : Eigen::Vector2d::Zero());
+          obs.observations.push_back({MarkerId(colours[k]), px, 1.0, (sliver ? 0.4 : 1.0) * whole});
+        }
+        per_camera.push_back(obs);
+      }
+      const FrameTriangulation out = tracker.Track(per_camera, 1.0 / 30.0);
+      if (!out.markers.valid[0]) continue;
+      ++found;
+      sse += (out.markers.positions_m.col(0) - truth.col(0)).squaredNorm();
+    }
+    *slivers = tracker.stats().slivers;
+    EXPECT_EQ(found, 30);
+    return std::sqrt(sse / std::max(found, 1));
+  };
+  long slivers_without = 0, slivers_with = 0;
+  const double without = run(0.0, &slivers_without);
+  const double with = run(radius, &slivers_with);
+  std::printf("marker 0 with a sliver in camera 2: RMS %.2f mm (radius unknown), %.3f mm (radius "
+              "0.03 m; %ld slivers set aside)\n", 1000 * without, 1000 * with, slivers_with);
+  EXPECT_EQ(slivers_without, 0);
+  EXPECT_GE(slivers_with, 30);
+  EXPECT_GT(without, 0.0025);
+  EXPECT_LT(with, 0.001);
 }
 
 TEST(ColourTrackerTest, MarkerSeenByOneCameraStaysMissing) {
@@ -423,6 +573,12 @@ TEST(TrackingSpecTest, ReadsSphereSpecsWithKnownAndCustomColours) {
   EXPECT_NEAR(spec.ColourHue(0), 0.0, 1e-9);
   EXPECT_NEAR(spec.ColourHue(1), 168.0, 0.5);
   EXPECT_NEAR(spec.ColourTolerance(0), 12.0, 1e-9);  // 168 deg apart: capped at 12
+  EXPECT_EQ(spec.sphere_radius_m, 0.0);  // not given
+
+  std::ofstream(path) << "tracking:\n  kind: sphere\n  sphere_radius_m: 0.025\n  list:\n    - {name: a, colour: red}\n";
+  EXPECT_DOUBLE_EQ(ReadTrackingSpec(path.string()).sphere_radius_m, 0.025);
+  std::ofstream(path) << "tracking:\n  kind: sphere\n  sphere_radius_m: -1\n  list:\n    - {name: a, colour: red}\n";
+  EXPECT_NE(testing::InputErrorMessage([&] { ReadTrackingSpec(path.string()); }).find("radius in metres"), std::string::npos);
 
   std::ofstream(path) << "tracking:\n  kind: sphere\n  list:\n    - {name: a, colour: mauve}\n";
   EXPECT_NE(testing::InputErrorMessage([&] { ReadTrackingSpec(path.string()); }).find("unknown colour 'mauve'"), std::string::npos);

@@ -100,6 +100,13 @@ TrackingSpec ReadTrackingSpec(const std::string& path) {
       ThrowInputError(path, "tracking.kind",
                       "expected kind apriltag or sphere, found '" + spec.kind + "'");
     if (tracking["tag_family"]) spec.tag_family = tracking["tag_family"].as<std::string>();
+    if (tracking["sphere_radius_m"]) {
+      spec.sphere_radius_m = tracking["sphere_radius_m"].as<double>();
+      if (!(spec.sphere_radius_m > 0 && spec.sphere_radius_m < 10))
+        ThrowInputError(path, "tracking.sphere_radius_m",
+                        "expected a radius in metres (> 0 and < 10), found " +
+                            tracking["sphere_radius_m"].as<std::string>());
+    }
     const YAML::Node list = tracking["list"];
     if (!list || !list.IsSequence() || list.size() == 0)
       ThrowInputError(path, "tracking.list", "expected a non-empty list of markers");

@@ -12,6 +12,7 @@
 //
 //   tracking:
 //     kind: sphere
+//     sphere_radius_m: 0.03     # optional: lets the tracker tell whole spheres from slivers
 //     list:
 //       - {name: head, vertex: 9129, colour: red}                  # a known colour name, or
 //       - {name: hoof, vertex: 17, colour: teal, colour_rgb: [0.1, 0.6, 0.5]}   # any colour
@@ -44,6 +45,7 @@ struct TrackedMarker {
 struct TrackingSpec {
   std::string kind = "apriltag";  // "apriltag" or "sphere"
   std::string tag_family;  // empty if the file names none
+  double sphere_radius_m = 0.0;  // spheres: their radius (0: not given)
   std::vector<TrackedMarker> markers;
 
   // Index of the marker with this tag id, or nullopt.
