@@ -165,10 +165,21 @@ ColourMarkerTracker::ColourMarkerTracker(const CameraRig& rig, std::vector<int> 
   layout_radius_ = std::sqrt(layout_radius_ / std::max(n, 1));
 }
 
+Eigen::Matrix4d ColourMarkerTracker::FitLayoutToAll(const std::vector<std::vector<Point>>& points,
+                                                    const std::vector<int>& point_of_marker,
+                                                    double* residual) const {
+  std::vector<Eigen::Vector3d> ref, pts;
+  for (int k = 0; k < static_cast<int>(point_of_marker.size()); ++k)
+    if (point_of_marker[k] >= 0 && layout_.col(k).allFinite()) {
+      ref.push_back(layout_.col(k));
+      pts.push_back(points[ColourIndex(k)][point_of_marker[k]].x);
+    }
+  return SimilarityFit(ref, pts, residual);
+}
+
 ColourMarkerTracker::LayoutFit ColourMarkerTracker::FitLayout(
     const std::vector<std::vector<Point>>& points, const std::vector<int>& point_of_marker) const {
   LayoutFit fit;
-  fit.distance.assign(point_of_marker.size(), std::numeric_limits<double>::quiet_NaN());
   std::vector<int> ks;
   for (int k = 0; k < static_cast<int>(point_of_marker.size()); ++k)
     if (point_of_marker[k] >= 0 && layout_.col(k).allFinite()) ks.push_back(k);
@@ -194,7 +205,6 @@ ColourMarkerTracker::LayoutFit ColourMarkerTracker::FitLayout(
       const double d = (points[ColourIndex(k)][point_of_marker[k]].x - fit.Place(layout_.col(k))).norm();
       keep[i] = d <= tau;
       fit.inliers += keep[i];
-      fit.distance[k] = d;
     }
   }
   return fit;
@@ -467,13 +477,7 @@ bool ColourMarkerTracker::Start(const std::vector<std::vector<Point>>& points_by
     }
   };
   auto fit = [&](const std::vector<int>& labelling, double* residual) {
-    std::vector<Eigen::Vector3d> ref, pts;
-    for (int k = 0; k < m; ++k)
-      if (labelling[k] >= 0) {
-        ref.push_back(layout_.col(k));
-        pts.push_back(points_by_colour[ColourIndex(k)][labelling[k]].x);
-      }
-    return SimilarityFit(ref, pts, residual);
+    return FitLayoutToAll(points_by_colour, labelling, residual);
   };
   // Inliers of a transform: markers within tau of where it puts them, tau = 15 % of the
   // layout's RMS radius (in the transform's scale); the others (limbs in another pose, ghost
@@ -569,21 +573,15 @@ void ColourMarkerTracker::LabelLateMarkers(const std::vector<std::vector<Point>>
     return false;
   };
   auto current = [&](int j) { return points[ColourIndex(j)][(*point_of_marker)[j]].x; };
-  // The layout fitted to the markers labelled so far (similarity, robust: limbs in another
-  // pose are outliers), once.
+  // The layout fitted to all the markers labelled so far (a similarity; not the robust
+  // FitLayout, which placed hidden markers worse on the rendered trot), once.
   std::optional<LayoutFit> layout_fit;
   auto from_layout = [&](int k) -> std::optional<Eigen::Vector3d> {
     if (layout_.cols() == 0 || !layout_.col(k).allFinite()) return std::nullopt;
     if (!layout_fit) {
       layout_fit = LayoutFit();
-      std::vector<Eigen::Vector3d> ref, pts;
-      for (int j = 0; j < m; ++j)
-        if ((*point_of_marker)[j] >= 0 && layout_.col(j).allFinite()) {
-          ref.push_back(layout_.col(j));
-          pts.push_back(current(j));
-        }
       double residual = kInf;
-      layout_fit->transform = SimilarityFit(ref, pts, &residual);
+      layout_fit->transform = FitLayoutToAll(points, *point_of_marker, &residual);
       layout_fit->ok = residual < kInf;
     }
     if (!layout_fit->ok) return std::nullopt;
@@ -774,16 +772,12 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
     p.colour = marker_colour_[k];
     if (!started_ || !seen_once_[k]) continue;  // gate 0: nothing expected
     const double elapsed = since_last_s_[k] + dt_s;
-    p.x = last_[k];
-    if (seen_twice_[k] && frames_lost_[k] <= options_.max_prediction_frames && last_step_s_[k] > 0)
-      p.x += (last_[k] - before_last_[k]) / last_step_s_[k] * elapsed;
+    p.elapsed_s = elapsed;
+    p.moving = seen_twice_[k] && last_step_s_[k] > 0;
+    if (p.moving) p.moving_x = last_[k] + (last_[k] - before_last_[k]) / last_step_s_[k] * elapsed;
+    p.x = p.moving && frames_lost_[k] <= options_.max_prediction_frames ? p.moving_x : last_[k];
     p.gate_m = std::clamp(options_.max_speed_m_s * elapsed, options_.min_gate_m, options_.max_gate_m);
     p.tracked = frames_lost_[k] < options_.max_prediction_frames;
-    p.elapsed_s = elapsed;
-    if (seen_twice_[k] && last_step_s_[k] > 0) {
-      p.moving = true;
-      p.moving_x = last_[k] + (last_[k] - before_last_[k]) / last_step_s_[k] * elapsed;
-    }
   }
   std::vector<std::vector<Point>> points(num_colours);
   long total_points = 0;
@@ -855,20 +849,20 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
     // that do not fit the layout (swapped identities), frame after frame.
     int tracked_now = 0;
     for (int k = 0; k < m; ++k) tracked_now += point_of_marker[k] >= 0 ? 1 : 0;
-    bool poor = tracked_now < std::max(2, m / 4);
+    const bool lost_most = tracked_now < std::max(2, m / 4);
+    bool poor = lost_most;
     std::vector<int> exchanged;  // the identities with swapped ones exchanged (empty: none)
     if (!poor && options_.relabel_after_frames > 0 && layout_.cols() > 0 && tracked_now >= 4) {
       const LayoutFit fit = FitLayout(points, point_of_marker);
       exchanged = SwappedIdentities(points, point_of_marker, fit);
       poor = fit.inliers < std::max(4, (tracked_now + 1) / 2) || !exchanged.empty();
     }
-    const bool lost_most = tracked_now < std::max(2, m / 4);
     poor = poor && EnoughToLabel(points);
     poorly_tracked_frames_ = poor ? poorly_tracked_frames_ + 1 : 0;
     std::vector<int> fresh(m, -1);
     if (options_.relabel_after_frames > 0 && poorly_tracked_frames_ >= options_.relabel_after_frames) {
       if (!exchanged.empty()) {
-        // Same-coloured markers that fit the layout far better exchanged: exchanged.
+        // Swapped identities within a colour: exchanged back (their histories forgotten).
         for (int k = 0; k < m; ++k)
           if (exchanged[k] != point_of_marker[k]) {
             ForgetMarker(k);

@@ -191,13 +191,16 @@ class ColourMarkerTracker {
     Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // layout -> world
     int inliers = 0;
     double tolerance_m = 0.0;  // the inlier tolerance, in the world's scale
-    std::vector<double> distance;  // per marker: from where the fit puts it (NaN: no point)
     Eigen::Vector3d Place(const Eigen::Vector3d& layout_x) const {
       return transform.topLeftCorner<3, 3>() * layout_x + transform.topRightCorner<3, 1>();
     }
   };
   LayoutFit FitLayout(const std::vector<std::vector<Point>>& points,
                       const std::vector<int>& point_of_marker) const;
+  // The layout fitted to every marker with a point (plain least squares, SimilarityFit; its RMS
+  // residual in *residual, infinite with fewer than 4).
+  Eigen::Matrix4d FitLayoutToAll(const std::vector<std::vector<Point>>& points,
+                                 const std::vector<int>& point_of_marker, double* residual) const;
   // Step 7: the identities with those of same-coloured markers exchanged where that fits the
   // layout far better (per colour, the optimal assignment of the markers' points to their places
   // in the fitted layout: less than half the summed distance of the current one, which exceeds
