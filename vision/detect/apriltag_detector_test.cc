@@ -79,12 +79,15 @@ void Compare(const std::vector<render::PointTruth>& truth, const TagDetectionRes
   out->refine_failed += result.num_refine_failed;
 }
 
-// Runs four detector variants on the same renders.
+// Runs five detector variants on the same renders. "edges" has the band model on (more accurate,
+// slower, off by default); "edges_integral" is the default refinement.
 struct Variants {
-  std::unique_ptr<AprilTagDetector> edges, cornersubpix, none;
+  std::unique_ptr<AprilTagDetector> edges, edges_integral, cornersubpix, none;
   explicit Variants(double quad_decimate = 2.0) {
     AprilTagDetectorOptions o;
     o.quad_decimate = quad_decimate;
+    edges_integral = AprilTagDetector::Create(o);  // the default refinement
+    o.edges.model_inner_edges = true;              // with the band model (edge_refine.h, 2b)
     edges = AprilTagDetector::Create(o);
     o.refinement = CornerRefinement::kCornerSubPix;
     cornersubpix = AprilTagDetector::Create(o);
@@ -94,12 +97,12 @@ struct Variants {
 };
 
 struct Report {
-  Comparison edges_camera, edges_plain, cornersubpix, none;
+  Comparison edges_camera, edges_integral, edges_plain, cornersubpix, none;
   void Print(const char* label) const {
-    std::printf("[%s]\n  edges + camera:   %s\n  edges, no camera: %s\n  cornerSubPix:     %s\n"
-                "  libapriltag only: %s\n",
-                label, edges_camera.Text().c_str(), edges_plain.Text().c_str(),
-                cornersubpix.Text().c_str(), none.Text().c_str());
+    std::printf("[%s]\n  edges + band model + camera: %s\n  edges (default) + camera:    %s\n"
+                "  edges + band model, no camera: %s\n  cornerSubPix:     %s\n  libapriltag only: %s\n",
+                label, edges_camera.Text().c_str(), edges_integral.Text().c_str(),
+                edges_plain.Text().c_str(), cornersubpix.Text().c_str(), none.Text().c_str());
   }
 };
 
@@ -128,12 +131,13 @@ Report RunRenders(const render::RenderOptions& render_options, double dmin, doub
       if (std::getenv("MESHSTEER_DETECT_VERBOSE")) std::printf("  frame cam %d trial %d\n", cam, trial);
       const TagDetectionResult with_camera = v.edges->Detect(view, &rc.camera);
       Compare(frame.truth, with_camera, &report.edges_camera, true);
+      Compare(frame.truth, v.edges_integral->Detect(view, &rc.camera), &report.edges_integral);
       Compare(frame.truth, with_camera, &per_cam);
       Compare(frame.truth, v.edges->Detect(view), &report.edges_plain);
       Compare(frame.truth, v.cornersubpix->Detect(view), &report.cornersubpix);
       Compare(frame.truth, v.none->Detect(view), &report.none);
     }
-    if (per_camera_print) std::printf("  camera %s, edges + camera: %s\n", rc.name.c_str(), per_cam.Text().c_str());
+    if (per_camera_print) std::printf("  camera %s, edges + band model + camera: %s\n", rc.name.c_str(), per_cam.Text().c_str());
   }
   return report;
 }
@@ -153,23 +157,21 @@ TEST(AprilTagDetectorTest, CleanRenderCornersWithinATenthOfAPixel) {
   const Comparison& c = r.edges_camera;
   // Measured (seed 42): 157 of 179 visible found (libapriltag, decimate 2), 2 refinements
   // refused (libapriltag's quad on the outer card edge, 4.5 px off, flagged refined == false);
-  // refined corners max 0.171 px, mean 0.012 (seeds 43, 44: max 0.151, 0.113).
-  // The 0.1 px max of issue 3 is NOT met on every tag. Measured cause of the worst corner
-  // (barrel camera, but at (562, 279), near the image centre, so not lens distortion; the
-  // truth equals Camera::Project of the corners to 1e-12 px): a tag tilted to 27 x 36 px, so
-  // its black border band is 2.8-3.4 px wide and each step profile spans +-1.4 px. Next to a
-  // white data cell the band's inner edge, blurred by the renderer's 0.6 px optical blur, lifts
-  // the profile's inner end by ~10 % of the contrast (23 DN instead of 12) and the integral
-  // method moves those edge points out by ~0.17 px (next to black cells: ~0.00). With blur
-  // sigma 0.3 or 0.45 px the max is 0.094 / 0.098 px; with 0 (box-filtered pixels) 0.095, but
-  // all three give 0.19 / 0.20 px for seeds 43 / 44 (other steep, small tags). Tried, not kept: the band level fitted along the side from
-  // the profiles next to black cells, plus the half-level crossing (max 0.134 px) or a narrower
-  // integral window (0.122 px) on the others: the mean rose to 0.015 px and small tags got
-  // worse (max 0.30 -> 0.35 px).
+  // refined corners max 0.070 px, mean 0.012 (seeds 43, 44: max 0.110, 0.099 px).
+  // With the default refinement (the integral method alone, model_inner_edges = false): max 0.171,
+  // mean 0.012 (seeds 43, 44: 0.151, 0.113). Its worst corner was on a tag tilted to 27 x 36 px
+  // (border band 2.8-3.4 px wide, profiles spanning +-1.4 px): next to a white data cell the
+  // band's inner edge, blurred by the renderer's 0.6 px optical blur, lifted the profile's inner
+  // end by ~10 % of the contrast and the integral moved those edge points out by ~0.17 px. The
+  // band model (edge_refine.h, step 2b) fits that inner edge instead. Seed 43's worst corner
+  // (0.110 px) is on a tag seen at a steep angle (a 17 px side, edge residuals 0.06-0.075 px).
+  // Tried, not kept: the blur fixed per side to the median of free fits (seed 42 max 0.088),
+  // a step 2 cells in as well (0.197), profiles every 0.25 px (0.070 / 0.111 / 0.105).
   EXPECT_GT(c.detected_visible, 0.85 * c.visible);
   EXPECT_EQ(c.detected_invisible, 0);
   EXPECT_LE(c.refine_failed, 3);
-  EXPECT_LT(c.refined_stats.max, 0.2);
+  EXPECT_LT(c.refined_stats.max, 0.1);
+  EXPECT_LT(c.refined_stats.max, 0.6 * r.edges_integral.refined_stats.max);  // the band model's gain
   EXPECT_LT(c.refined_stats.mean(), 0.035);
   EXPECT_LT(c.refined_stats.bias().norm(), 0.01);
   EXPECT_LT(c.refined_stats.mean(), 0.5 * r.none.stats.mean());  // better than libapriltag alone
@@ -182,6 +184,9 @@ TEST(AprilTagDetectorTest, CleanRenderSmallTags) {
   r.Print("clean renders, 1.3-2.5 m (small tags), tilt <= 45 deg");
   EXPECT_LT(r.edges_camera.refined_stats.max, 0.35);
   EXPECT_LT(r.edges_camera.refined_stats.mean(), 0.07);
+  // Measured (seed 52): mean 0.033 px against 0.056 with the integral method alone; max 0.212
+  // against 0.302 (but on seed 53, 0.356 against 0.247).
+  EXPECT_LT(r.edges_camera.refined_stats.mean(), 0.8 * r.edges_integral.refined_stats.mean());
 }
 
 TEST(AprilTagDetectorTest, NoisyAndJpegRenders) {
@@ -377,6 +382,12 @@ TEST(AprilTagDetectorTest, BadInputGivesClearErrors) {
   o = AprilTagDetectorOptions();
   o.edges.window_px = std::numeric_limits<double>::infinity();
   EXPECT_NE(o.Check().find("edges.window_px"), std::string::npos);
+  o = AprilTagDetectorOptions();
+  o.edges.model_rounds = 0;
+  EXPECT_NE(o.Check().find("edges.model_rounds"), std::string::npos);
+  o = AprilTagDetectorOptions();
+  o.edges.model_min_band_px = std::nan("");
+  EXPECT_NE(o.Check().find("edges.model_min_band_px"), std::string::npos);
   o = AprilTagDetectorOptions();
   o.nthreads = 0;
   EXPECT_NE(o.Check().find("nthreads"), std::string::npos);

@@ -1,6 +1,8 @@
 // Detection time on a rendered 1280 x 720 frame with 15 tags (0.5-2.5 m): full frame at
-// quad_decimate 2 and 1, and tracking mode (windows around the true tags); with and without
-// our edge refinement. One thread.
+// quad_decimate 2 and 1, and tracking mode (windows around the true tags); without our edge
+// refinement (refinement arg 0), with it (1: the default, the integral method), and with the
+// band model too (2: EdgeRefineOptions::model_inner_edges, more accurate on small and tilted
+// tags). One thread.
 #include <benchmark/benchmark.h>
 
 #include <random>
@@ -47,6 +49,7 @@ void BM_FullFrame(benchmark::State& state) {
   AprilTagDetectorOptions o;
   o.quad_decimate = static_cast<double>(state.range(0));
   o.refinement = state.range(1) ? CornerRefinement::kEdges : CornerRefinement::kNone;
+  o.edges.model_inner_edges = state.range(1) == 2;
   auto det = AprilTagDetector::Create(o);
   std::size_t tags = 0;
   for (auto _ : state) {
@@ -57,12 +60,13 @@ void BM_FullFrame(benchmark::State& state) {
   state.counters["tags"] = static_cast<double>(tags);
   state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_FullFrame)->Args({2, 0})->Args({2, 1})->Args({1, 1})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FullFrame)->Args({2, 0})->Args({2, 1})->Args({2, 2})->Args({1, 1})->Args({1, 2})->Unit(benchmark::kMillisecond);
 
 void BM_Tracking(benchmark::State& state) {
   const Frame& f = TagFrame();
   AprilTagDetectorOptions o;
   o.refinement = state.range(0) ? CornerRefinement::kEdges : CornerRefinement::kNone;
+  o.edges.model_inner_edges = state.range(0) == 2;
   auto det = AprilTagDetector::Create(o);
   std::size_t tags = 0;
   for (auto _ : state) {
@@ -74,7 +78,7 @@ void BM_Tracking(benchmark::State& state) {
   state.counters["predicted"] = static_cast<double>(f.predictions.size());
   state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_Tracking)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Tracking)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 // Colour spheres: 12 spheres (6 colours, 1-2.5 m) on the pinhole camera, default light.
 const Frame& SphereFrame() {

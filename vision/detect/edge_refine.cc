@@ -1,5 +1,6 @@
 #include "vision/detect/edge_refine.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
@@ -113,6 +114,120 @@ double DistanceToLine(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const 
   return std::abs(d.x() * q.y() - d.y() * q.x());
 }
 
+
+// Homography from the unit square (0,0), (1,0), (1,1), (0,1) to the quad q[0..3] (DLT).
+Eigen::Matrix3d UnitSquareTo(const std::array<Eigen::Vector2d, 4>& q) {
+  static const double kU[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  Eigen::Matrix<double, 8, 8> a;
+  Eigen::Matrix<double, 8, 1> b;
+  for (int i = 0; i < 4; ++i) {
+    const double u = kU[i][0], v = kU[i][1], x = q[static_cast<std::size_t>(i)].x(),
+                 y = q[static_cast<std::size_t>(i)].y();
+    a.row(2 * i) << u, v, 1, 0, 0, 0, -u * x, -v * x;
+    a.row(2 * i + 1) << 0, 0, 0, u, v, 1, -u * y, -v * y;
+    b(2 * i) = x;
+    b(2 * i + 1) = y;
+  }
+  const Eigen::Matrix<double, 8, 1> h = a.fullPivLu().solve(b);
+  Eigen::Matrix3d hm;
+  hm << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1.0;
+  return hm;
+}
+
+Eigen::Vector2d Apply(const Eigen::Matrix3d& h, const Eigen::Vector2d& p) {
+  const Eigen::Vector3d q = h * p.homogeneous();
+  return q.hnormalized();
+}
+
+constexpr double kInnerEdgeReachPx = 2.5;   // see the band model in the fine rounds
+constexpr double kModelSampleStepPx = 0.5;  // sample spacing of a band-model profile,
+constexpr int kModelMinSamples = 16;        // but at least this many samples
+
+inline double Phi(double z) { return 0.5 * std::erfc(-z * M_SQRT1_2); }
+inline double PhiDensity(double z) { return 0.3989422804014327 * std::exp(-0.5 * z * z); }
+
+// Least-squares fit of a profile y(x) to two blurred steps, at the unknown edge e and at e + d
+// (d known: the border band's inner edge, towards the data cells):
+//   y = A + B Phi((x - e) / s) + C Phi((x - e - d) / s),
+// levels A, B, C, edge e and blur s free (Levenberg-Marquardt from e0, s0; the levels start
+// from linear least squares; s from *s, the fitted blur on return). B is the step's contrast.
+// False if it ends at an absurd blur.
+bool FitBlurredSteps(const std::vector<double>& x, const std::vector<double>& y, double d,
+                     double e0, double* s, double* e, double* contrast) {
+  const double s0 = std::clamp(*s, 0.3, 2.0);
+  using Vec5 = Eigen::Matrix<double, 5, 1>;
+  using Mat5 = Eigen::Matrix<double, 5, 5>;
+  const std::size_t n = x.size();
+  if (n < 8) return false;
+  // Cost at theta (A, B, C, e, s); with jtj / g: the Gauss-Newton normal equations.
+  const auto evaluate = [&](const Vec5& t, Mat5* jtj, Vec5* g) {
+    const double inv_s = 1.0 / t(4);
+    double cost = 0;
+    if (jtj) {
+      jtj->setZero();
+      g->setZero();
+    }
+    for (std::size_t m = 0; m < n; ++m) {
+      const double z0 = (x[m] - t(3)) * inv_s, z1 = z0 - d * inv_s;
+      const double p0 = Phi(z0), p1 = Phi(z1);
+      const double r = y[m] - (t(0) + t(1) * p0 + t(2) * p1);
+      cost += r * r;
+      if (jtj) {
+        const double f0 = PhiDensity(z0), f1 = PhiDensity(z1);
+        Vec5 jr;
+        jr << 1.0, p0, p1, -(t(1) * f0 + t(2) * f1) * inv_s, -(t(1) * f0 * z0 + t(2) * f1 * z1) * inv_s;
+        jtj->selfadjointView<Eigen::Lower>().rankUpdate(jr);
+        *g += r * jr;
+      }
+    }
+    if (jtj) *jtj = jtj->selfadjointView<Eigen::Lower>();
+    return cost;
+  };
+  Vec5 theta;
+  theta << 0, 0, 0, e0, s0;
+  Mat5 jtj;
+  Vec5 g;
+  evaluate(theta, &jtj, &g);  // at zero levels: g = J^T y, jtj's top-left 3 x 3 = the levels' normal matrix
+  Eigen::Matrix3d levels = jtj.topLeftCorner<3, 3>();
+  levels.diagonal().array() += 1e-9 * (1.0 + levels.diagonal().maxCoeff());
+  theta.head<3>() = levels.ldlt().solve(g.head<3>());
+  double cost = evaluate(theta, &jtj, &g);
+  double mu = 1e-3;
+  Mat5 trial_jtj;
+  Vec5 trial_g;
+  for (int it = 0; it < 15; ++it) {
+    bool improved = false;
+    for (int tries = 0; tries < 6 && !improved; ++tries) {
+      Mat5 a = jtj;
+      a.diagonal() += mu * jtj.diagonal() + Vec5::Constant(1e-12);
+      const Vec5 step = a.ldlt().solve(g);
+      const Vec5 t = theta + step;
+      if (!step.allFinite() || !(t(4) > 0.15 && t(4) < 4.0)) {
+        mu *= 10;
+        continue;
+      }
+      const double c = evaluate(t, &trial_jtj, &trial_g);
+      if (c < cost) {
+        theta = t;
+        cost = c;
+        jtj = trial_jtj;
+        g = trial_g;
+        mu = std::max(mu * 0.3, 1e-9);
+        improved = true;
+        if (std::abs(step(3)) < 1e-3 && std::abs(step(4)) < 1e-2) it = 1000;
+      } else {
+        mu *= 10;
+      }
+    }
+    if (!improved) break;
+  }
+  *e = theta(3);
+  *contrast = theta(1);
+  const bool ok = std::isfinite(*e) && theta(4) > 0.15 && theta(4) < 4.0;
+  if (ok) *s = theta(4);
+  return ok;
+}
+
 }  // namespace
 
 std::string EdgeRefineOptions::Check() const {
@@ -130,6 +245,8 @@ std::string EdgeRefineOptions::Check() const {
   if (bad(convergence_px) || convergence_px < 0) return "convergence_px must be >= 0";
   if (min_points_per_side < 2) return "min_points_per_side must be >= 2";
   if (bad(max_corner_shift_px) || max_corner_shift_px <= 0) return "max_corner_shift_px must be > 0";
+  if (bad(model_min_band_px) || model_min_band_px < 0.5) return "model_min_band_px must be >= 0.5";
+  if (model_rounds < 1 || model_rounds > 10) return "model_rounds must be in [1, 10]";
   return "";
 }
 
@@ -168,7 +285,11 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
   std::vector<double> profile;
   std::array<Line, 4> lines;
   std::array<Eigen::Vector2d, 4> px_corners = corners_px;
-  for (int iter = 0; iter < options.max_iterations; ++iter) {
+  // Rounds with the integral method until converged, then model_rounds with the band model.
+  int model_rounds_done = 0;
+  bool model_phase = false;
+  const int model_rounds = options.model_inner_edges ? options.model_rounds : 0;
+  for (int iter = 0; iter < options.max_iterations + model_rounds; ++iter) {
     for (int i = 0; i < 4; ++i) {
       const auto si = static_cast<std::size_t>(i), sj = static_cast<std::size_t>((i + 1) % 4);
       const Eigen::Vector2d& a_px = px_corners[si];
@@ -198,6 +319,25 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
       const Eigen::Vector2d& fb = fit_corners[sj];
       std::vector<std::vector<double>> profiles;
       std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> frames;  // point, outward normal
+      // Band-model rounds: where the band's inner edge (one cell in) crosses each profile, from
+      // the current quad (unit square -> fit space).
+      const bool model = model_phase;
+      std::vector<double> starts;         // per profile: its first sample's offset along the normal
+      std::vector<double> inner_offsets;  // per profile: the inner edge's offset (0: not modelled)
+      Eigen::Matrix3d square_to_fit = Eigen::Matrix3d::Identity(), fit_to_square = square_to_fit;
+      if (model) {
+        square_to_fit = UnitSquareTo(fit_corners);
+        fit_to_square = square_to_fit.inverse();
+      }
+      // Side i of the unit square: a point on it moved `depth` inwards (and `along` along it).
+      const auto inwards = [&](const Eigen::Vector2d& uv, double depth, double along) {
+        switch (i) {
+          case 0: return Eigen::Vector2d(uv.x() + along, depth);
+          case 1: return Eigen::Vector2d(1.0 - depth, uv.y() + along);
+          case 2: return Eigen::Vector2d(uv.x() + along, 1.0 - depth);
+          default: return Eigen::Vector2d(depth, uv.y() + along);
+        }
+      };
       for (int k = 0; k < num; ++k) {
         const double t = (margin + (k + 0.5) * (side_px - 2 * margin) / num) / side_px;
         const double dt = 0.5 / side_px;
@@ -208,21 +348,55 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
         const Eigen::Vector2d tangent = (*p_plus - *p_minus).normalized();
         Eigen::Vector2d normal(-tangent.y(), tangent.x());
         if (normal.dot(*p - centre_px) < 0) normal = -normal;  // outwards
+        double start = -reach;
+        int steps = num_steps;
+        if (model) {
+          const Eigen::Vector2d uv = Apply(fit_to_square, fa + t * (fb - fa));
+          // Where the ray p + tau * normal meets the band's inner edge (one cell in).
+          double inner = 0.0;
+          const double f = 1.0 / cells_across;
+          const auto q0 = space.ToPixel(Apply(square_to_fit, inwards(uv, f, -0.02)));
+          const auto q1 = space.ToPixel(Apply(square_to_fit, inwards(uv, f, 0.02)));
+          if (q0 && q1) {
+            const Eigen::Vector2d dq = *q1 - *q0, w0 = *q0 - *p;
+            const double den = normal.x() * dq.y() - normal.y() * dq.x();
+            if (std::abs(den) > 1e-9 * dq.norm()) {
+              const double tau = (w0.x() * dq.y() - w0.y() * dq.x()) / den;
+              // Modelled only where the inner edge's blur reaches the integral window (within
+              // kInnerEdgeReachPx of its inner end); farther in, the integral is unbiased.
+              if (tau < -options.model_min_band_px && -tau - half < kInnerEdgeReachPx) {
+                inner = tau;
+                start = tau - half;
+                steps = std::max(kModelMinSamples, static_cast<int>(std::ceil((reach - start) / kModelSampleStepPx)));
+              }
+            }
+          }
+          inner_offsets.push_back(inner);  // 0: the band is too narrow, the integral method
+          starts.push_back(start);
+        }
         profile.clear();
         bool inside = true;
-        for (int m = 0; m <= num_steps && inside; ++m) {
-          const Eigen::Vector2d q = *p + (-reach + m * ds) * normal;
+        const double dstep = (reach - start) / steps;
+        for (int m = 0; m <= steps && inside; ++m) {
+          const Eigen::Vector2d q = *p + (start + m * dstep) * normal;
           const auto v = Bilinear(gray, q.x(), q.y());
           if (!v) inside = false;
           else profile.push_back(*v);
         }
-        if (!inside) continue;
+        if (!inside) {
+          if (model) {
+            inner_offsets.pop_back();
+            starts.pop_back();
+          }
+          continue;
+        }
         profiles.push_back(profile);
         frames.emplace_back(*p, normal);
       }
       int rising = 0;
       for (const auto& pr : profiles) rising += pr.back() > pr.front();
       const double polarity = 2 * rising >= static_cast<int>(profiles.size()) ? 1.0 : -1.0;
+      double sigma_guess = 0.7;  // the blur of the last fitted profile (a warm start)
       for (std::size_t k = 0; k < profiles.size(); ++k) {
         const std::vector<double>& pr = profiles[k];
         double e = 0, contrast = 0;
@@ -249,6 +423,13 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
           const int w = std::max(1, static_cast<int>(std::lround(half / ds)));
           const int lo = std::max(0, best - w), hi = std::min(static_cast<int>(pr.size()) - 1, best + w);
           contrast = pr[static_cast<std::size_t>(hi)] - pr[static_cast<std::size_t>(lo)];
+        } else if (model && inner_offsets[k] != 0.0) {
+          const double start = starts[k];
+          const double dstep = (reach - start) / static_cast<double>(pr.size() - 1);
+          std::vector<double> xs(pr.size());
+          for (std::size_t m = 0; m < pr.size(); ++m) xs[m] = start + static_cast<double>(m) * dstep;
+          if (!FitBlurredSteps(xs, pr, inner_offsets[k], 0.0, &sigma_guess, &e, &contrast)) continue;
+          if (!(std::abs(e) < reach)) continue;
         } else {
           double integral = 0;
           for (std::size_t m = 0; m + 1 < pr.size(); ++m) integral += 0.5 * (pr[m] + pr[m + 1]);
@@ -316,7 +497,13 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
       fit_corners[static_cast<std::size_t>(i)] = x;
       px_corners[static_cast<std::size_t>(i)] = *px;
     }
-    if (iter + 1 >= options.min_iterations && max_move < options.convergence_px) break;
+    if (model_phase) {
+      if (++model_rounds_done >= model_rounds || max_move < options.convergence_px) break;
+    } else if ((iter + 1 >= options.min_iterations && max_move < options.convergence_px) ||
+               iter + 1 >= options.max_iterations) {
+      if (model_rounds == 0) break;
+      model_phase = true;
+    }
   }
   // Sanity check of the result: half a border cell inside each side must be as dark as inside
   // the others (the band is one colour all round), else a side snapped to another edge (e.g.

@@ -11,6 +11,19 @@
 //     symmetric blur that has settled within the window, and unbiased by pixel phase (unlike
 //     a thresholded crossing). Profiles with contrast |L - D| < min_contrast_dn, or with the
 //     polarity opposite to the side's majority, are dropped.
+//  2b. (model_inner_edges, off by default; model_rounds rounds after the integral ones have
+//     converged, on bands >= model_min_band_px wide whose inner edge lies within 2.5 px of the
+//     integral window, i.e. small or steeply tilted tags) The
+//     integral method assumes one step in the window. But the band is one cell wide, and where
+//     a white data cell lies next to it, the blurred inner edge of the band lifts the inside
+//     of the profile and moves the estimate outwards (up to ~0.17 px on steep, small tags). So
+//     the profile is taken from half a cell beyond the inner edge and fitted by least squares
+//     (Levenberg-Marquardt) to  A + B Phi((x - e) / s) + C Phi((x - e - d) / s), Phi the
+//     normal CDF, d the inner edge's offset along the normal from the current quad's
+//     homography (fit space), A, B, C, e and the blur s free; C ~ 0 next to black cells.
+//     On clean renders the worst corner goes from 0.171 to 0.070 px (docs/synthetic-world.md),
+//     but the refinement takes ~3 times as long (detect_benchmark BM_Tracking/2 against /1),
+//     which live tracking cannot afford; hence off by default.
 //  3. A straight line through the edge points by weighted total least squares (weights =
 //     contrast), with outliers beyond max(outlier_sigmas * 1.4826 * MAD, 0.05 px) removed and
 //     the line refitted (3 rounds).
@@ -46,6 +59,14 @@ struct EdgeRefineOptions {
   int min_iterations = 3;           // profile -> line -> corner rounds (the coarse one included)
   int max_iterations = 8;
   double convergence_px = 0.002;    // stop when no corner moves more than this
+  // Band model (step 2b above): after the integral rounds, each profile (extended inwards to
+  // half a cell beyond the border band's inner edge) is fitted to two blurred steps, at the side
+  // and at the band's inner edge one cell in, levels and blur free. Bands narrower than
+  // model_min_band_px keep the integral method (two steps that close cannot be told apart).
+  // More accurate on small and tilted tags, ~3 times slower: off by default.
+  bool model_inner_edges = false;
+  double model_min_band_px = 2.0;
+  int model_rounds = 2;  // band-model rounds after the integral rounds have converged (<= 10)
   int min_points_per_side = 6;      // fewer surviving edge points: refinement fails
   double max_corner_shift_px = 5.0; // a refined corner farther than this from the start fails
   std::string Check() const;        // empty if valid, else what is wrong
