@@ -114,7 +114,6 @@ double DistanceToLine(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const 
   return std::abs(d.x() * q.y() - d.y() * q.x());
 }
 
-
 // Homography from the unit square (0,0), (1,0), (1,1), (0,1) to the quad q[0..3] (DLT).
 Eigen::Matrix3d UnitSquareTo(const std::array<Eigen::Vector2d, 4>& q) {
   static const double kU[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
@@ -149,11 +148,11 @@ inline double PhiDensity(double z) { return 0.3989422804014327 * std::exp(-0.5 *
 // Least-squares fit of a profile y(x) to two blurred steps, at the unknown edge e and at e + d
 // (d known: the border band's inner edge, towards the data cells):
 //   y = A + B Phi((x - e) / s) + C Phi((x - e - d) / s),
-// levels A, B, C, edge e and blur s free (Levenberg-Marquardt from e0, s0; the levels start
-// from linear least squares; s from *s, the fitted blur on return). B is the step's contrast.
+// levels A, B, C, edge e and blur s free (Levenberg-Marquardt from e = 0 and s = *s; the levels
+// start from linear least squares; *s is the fitted blur on return). B is the step's contrast.
 // False if it ends at an absurd blur.
 bool FitBlurredSteps(const std::vector<double>& x, const std::vector<double>& y, double d,
-                     double e0, double* s, double* e, double* contrast) {
+                     double* s, double* e, double* contrast) {
   const double s0 = std::clamp(*s, 0.3, 2.0);
   using Vec5 = Eigen::Matrix<double, 5, 1>;
   using Mat5 = Eigen::Matrix<double, 5, 5>;
@@ -184,7 +183,7 @@ bool FitBlurredSteps(const std::vector<double>& x, const std::vector<double>& y,
     return cost;
   };
   Vec5 theta;
-  theta << 0, 0, 0, e0, s0;
+  theta << 0, 0, 0, 0, s0;
   Mat5 jtj;
   Vec5 g;
   evaluate(theta, &jtj, &g);  // at zero levels: g = J^T y, jtj's top-left 3 x 3 = the levels' normal matrix
@@ -321,11 +320,9 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
       std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> frames;  // point, outward normal
       // Band-model rounds: where the band's inner edge (one cell in) crosses each profile, from
       // the current quad (unit square -> fit space).
-      const bool model = model_phase;
-      std::vector<double> starts;         // per profile: its first sample's offset along the normal
       std::vector<double> inner_offsets;  // per profile: the inner edge's offset (0: not modelled)
       Eigen::Matrix3d square_to_fit = Eigen::Matrix3d::Identity(), fit_to_square = square_to_fit;
-      if (model) {
+      if (model_phase) {
         square_to_fit = UnitSquareTo(fit_corners);
         fit_to_square = square_to_fit.inverse();
       }
@@ -348,12 +345,13 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
         const Eigen::Vector2d tangent = (*p_plus - *p_minus).normalized();
         Eigen::Vector2d normal(-tangent.y(), tangent.x());
         if (normal.dot(*p - centre_px) < 0) normal = -normal;  // outwards
+        // The profile spans [start, reach] along the normal; with the band model it begins half
+        // a cell beyond the inner edge.
         double start = -reach;
         int steps = num_steps;
-        if (model) {
+        double inner = 0.0;  // where the ray p + tau * normal meets the band's inner edge
+        if (model_phase) {
           const Eigen::Vector2d uv = Apply(fit_to_square, fa + t * (fb - fa));
-          // Where the ray p + tau * normal meets the band's inner edge (one cell in).
-          double inner = 0.0;
           const double f = 1.0 / cells_across;
           const auto q0 = space.ToPixel(Apply(square_to_fit, inwards(uv, f, -0.02)));
           const auto q1 = space.ToPixel(Apply(square_to_fit, inwards(uv, f, 0.02)));
@@ -371,8 +369,6 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
               }
             }
           }
-          inner_offsets.push_back(inner);  // 0: the band is too narrow, the integral method
-          starts.push_back(start);
         }
         profile.clear();
         bool inside = true;
@@ -383,20 +379,16 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
           if (!v) inside = false;
           else profile.push_back(*v);
         }
-        if (!inside) {
-          if (model) {
-            inner_offsets.pop_back();
-            starts.pop_back();
-          }
-          continue;
-        }
+        if (!inside) continue;
         profiles.push_back(profile);
+        inner_offsets.push_back(inner);  // 0: integral method (band too narrow, or too wide to matter)
         frames.emplace_back(*p, normal);
       }
       int rising = 0;
       for (const auto& pr : profiles) rising += pr.back() > pr.front();
       const double polarity = 2 * rising >= static_cast<int>(profiles.size()) ? 1.0 : -1.0;
       double sigma_guess = 0.7;  // the blur of the last fitted profile (a warm start)
+      std::vector<double> xs;    // a band-model profile's sample offsets
       for (std::size_t k = 0; k < profiles.size(); ++k) {
         const std::vector<double>& pr = profiles[k];
         double e = 0, contrast = 0;
@@ -423,12 +415,12 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
           const int w = std::max(1, static_cast<int>(std::lround(half / ds)));
           const int lo = std::max(0, best - w), hi = std::min(static_cast<int>(pr.size()) - 1, best + w);
           contrast = pr[static_cast<std::size_t>(hi)] - pr[static_cast<std::size_t>(lo)];
-        } else if (model && inner_offsets[k] != 0.0) {
-          const double start = starts[k];
+        } else if (model_phase && inner_offsets[k] != 0.0) {
+          const double start = inner_offsets[k] - half;
           const double dstep = (reach - start) / static_cast<double>(pr.size() - 1);
-          std::vector<double> xs(pr.size());
+          xs.resize(pr.size());
           for (std::size_t m = 0; m < pr.size(); ++m) xs[m] = start + static_cast<double>(m) * dstep;
-          if (!FitBlurredSteps(xs, pr, inner_offsets[k], 0.0, &sigma_guess, &e, &contrast)) continue;
+          if (!FitBlurredSteps(xs, pr, inner_offsets[k], &sigma_guess, &e, &contrast)) continue;
           if (!(std::abs(e) < reach)) continue;
         } else {
           double integral = 0;
