@@ -11,18 +11,35 @@
 namespace meshsteer::detect {
 namespace {
 
+inline bool InImage(const GrayView& g, double x, double y) {
+  return x >= 0.0 && y >= 0.0 && x <= g.width - 1 && y <= g.height - 1;
+}
+
+// Bilinear samples at p + (t0 + m * dt) * n, m = 0 .. count - 1, into out[]. The caller checks
+// that both ends lie in the image (so every sample does, up to rounding).
+void SampleSegment(const GrayView& g, const Eigen::Vector2d& p, const Eigen::Vector2d& n, double t0,
+                   double dt, int count, double* out) {
+  const int x_last = std::max(0, g.width - 2), y_last = std::max(0, g.height - 2);
+  const std::size_t down = g.height > 1 ? g.stride : 0;
+  const int right = g.width > 1 ? 1 : 0;
+  for (int m = 0; m < count; ++m) {
+    const double t = t0 + m * dt;
+    const double x = p.x() + t * n.x(), y = p.y() + t * n.y();
+    const int x0 = std::min(static_cast<int>(x), x_last), y0 = std::min(static_cast<int>(y), y_last);
+    const unsigned char* r0 = g.data + static_cast<std::size_t>(y0) * g.stride + x0;
+    const double fx = x - x0, fy = y - y0;
+    const double top = r0[0] + fx * (r0[right] - r0[0]);
+    const double bottom = r0[down] + fx * (r0[down + right] - r0[down]);
+    out[m] = top + fy * (bottom - top);
+  }
+}
+
 // Bilinear interpolation; nullopt outside [0, w-1] x [0, h-1].
 inline std::optional<double> Bilinear(const GrayView& g, double x, double y) {
-  if (!(x >= 0.0 && y >= 0.0 && x <= g.width - 1 && y <= g.height - 1)) return std::nullopt;
-  const int x0 = std::min(static_cast<int>(x), g.width - 2 < 0 ? 0 : g.width - 2);
-  const int y0 = std::min(static_cast<int>(y), g.height - 2 < 0 ? 0 : g.height - 2);
-  const int x1 = std::min(x0 + 1, g.width - 1), y1 = std::min(y0 + 1, g.height - 1);
-  const double fx = x - x0, fy = y - y0;
-  const unsigned char* r0 = g.data + static_cast<std::size_t>(y0) * g.stride;
-  const unsigned char* r1 = g.data + static_cast<std::size_t>(y1) * g.stride;
-  const double top = r0[x0] + fx * (r0[x1] - r0[x0]);
-  const double bottom = r1[x0] + fx * (r1[x1] - r1[x0]);
-  return top + fy * (bottom - top);
+  if (!InImage(g, x, y)) return std::nullopt;
+  double v = 0;
+  SampleSegment(g, Eigen::Vector2d(x, y), Eigen::Vector2d::Zero(), 0.0, 0.0, 1, &v);
+  return v;
 }
 
 struct Line {
@@ -151,7 +168,7 @@ inline double PhiDensity(double z) { return 0.3989422804014327 * std::exp(-0.5 *
 // levels A, B, C, edge e and blur s free (Levenberg-Marquardt from e = 0 and s = *s; the levels
 // start from linear least squares; *s is the fitted blur on return). B is the step's contrast.
 // False if it ends at an absurd blur.
-bool FitBlurredSteps(const std::vector<double>& x, const std::vector<double>& y, double d,
+bool FitBlurredSteps(const std::vector<double>& x, const double* y, double d,
                      double* s, double* e, double* contrast) {
   const double s0 = std::clamp(*s, 0.3, 2.0);
   using Vec5 = Eigen::Matrix<double, 5, 1>;
@@ -281,7 +298,14 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
 
   std::vector<Eigen::Vector2d> pts;
   std::vector<double> weights, contrasts;
-  std::vector<double> profile;
+  // One side's profiles: their samples in one buffer, reused across sides and rounds.
+  struct Profile {
+    Eigen::Vector2d point, normal;  // on the side; outward
+    double inner = 0.0;  // band model: the inner edge's offset (0: the integral method)
+    std::size_t first = 0, size = 0;  // samples[first, first + size)
+  };
+  std::vector<Profile> profiles;
+  std::vector<double> samples;
   std::array<Line, 4> lines;
   std::array<Eigen::Vector2d, 4> px_corners = corners_px;
   // Rounds with the integral method until converged, then model_rounds with the band model.
@@ -316,11 +340,10 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
       contrasts.clear();
       const Eigen::Vector2d& fa = fit_corners[si];
       const Eigen::Vector2d& fb = fit_corners[sj];
-      std::vector<std::vector<double>> profiles;
-      std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> frames;  // point, outward normal
+      profiles.clear();
+      samples.clear();
       // Band-model rounds: where the band's inner edge (one cell in) crosses each profile, from
       // the current quad (unit square -> fit space).
-      std::vector<double> inner_offsets;  // per profile: the inner edge's offset (0: not modelled)
       Eigen::Matrix3d square_to_fit = Eigen::Matrix3d::Identity(), fit_to_square = square_to_fit;
       if (model_phase) {
         square_to_fit = UnitSquareTo(fit_corners);
@@ -370,40 +393,42 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
             }
           }
         }
-        profile.clear();
-        bool inside = true;
+        // A profile leaving the image is dropped; the segment is inside if its ends are.
         const double dstep = (reach - start) / steps;
-        for (int m = 0; m <= steps && inside; ++m) {
-          const Eigen::Vector2d q = *p + (start + m * dstep) * normal;
-          const auto v = Bilinear(gray, q.x(), q.y());
-          if (!v) inside = false;
-          else profile.push_back(*v);
-        }
-        if (!inside) continue;
-        profiles.push_back(profile);
-        inner_offsets.push_back(inner);  // 0: integral method (band too narrow, or too wide to matter)
-        frames.emplace_back(*p, normal);
+        const Eigen::Vector2d q0 = *p + start * normal, q1 = *p + (start + steps * dstep) * normal;
+        if (!InImage(gray, q0.x(), q0.y()) || !InImage(gray, q1.x(), q1.y())) continue;
+        Profile pr;
+        pr.point = *p;
+        pr.normal = normal;
+        pr.inner = inner;  // 0: integral method (band too narrow, or too wide to matter)
+        pr.first = samples.size();
+        pr.size = static_cast<std::size_t>(steps) + 1;
+        samples.resize(pr.first + pr.size);
+        SampleSegment(gray, *p, normal, start, dstep, steps + 1, samples.data() + pr.first);
+        profiles.push_back(pr);
       }
       int rising = 0;
-      for (const auto& pr : profiles) rising += pr.back() > pr.front();
+      for (const Profile& pr : profiles) rising += samples[pr.first + pr.size - 1] > samples[pr.first];
       const double polarity = 2 * rising >= static_cast<int>(profiles.size()) ? 1.0 : -1.0;
       double sigma_guess = 0.7;  // the blur of the last fitted profile (a warm start)
       std::vector<double> xs;    // a band-model profile's sample offsets
       for (std::size_t k = 0; k < profiles.size(); ++k) {
-        const std::vector<double>& pr = profiles[k];
+        const Profile& prof = profiles[k];
+        const double* pr = samples.data() + prof.first;
+        const std::size_t size = prof.size;
         double e = 0, contrast = 0;
         if (coarse) {
           // Strongest step of the side's polarity, parabola through the derivative's peak.
           int best = -1;
           double best_d = 0;
-          for (int m = 1; m + 1 < static_cast<int>(pr.size()); ++m) {
+          for (int m = 1; m + 1 < static_cast<int>(size); ++m) {
             const double d = polarity * (pr[static_cast<std::size_t>(m) + 1] - pr[static_cast<std::size_t>(m) - 1]);
             if (d > best_d) {
               best_d = d;
               best = m;
             }
           }
-          if (best < 2 || best + 2 >= static_cast<int>(pr.size())) continue;
+          if (best < 2 || best + 2 >= static_cast<int>(size)) continue;
           const auto d_at = [&](int m) {
             return polarity * (pr[static_cast<std::size_t>(m) + 1] - pr[static_cast<std::size_t>(m) - 1]);
           };
@@ -413,27 +438,27 @@ QuadRefinement RefineQuadEdges(const GrayView& gray, const std::array<Eigen::Vec
           e = -reach + (best + off) * ds;
           // Contrast: the levels one border half-cell either side of the step.
           const int w = std::max(1, static_cast<int>(std::lround(half / ds)));
-          const int lo = std::max(0, best - w), hi = std::min(static_cast<int>(pr.size()) - 1, best + w);
+          const int lo = std::max(0, best - w), hi = std::min(static_cast<int>(size) - 1, best + w);
           contrast = pr[static_cast<std::size_t>(hi)] - pr[static_cast<std::size_t>(lo)];
-        } else if (model_phase && inner_offsets[k] != 0.0) {
-          const double start = inner_offsets[k] - half;
-          const double dstep = (reach - start) / static_cast<double>(pr.size() - 1);
-          xs.resize(pr.size());
-          for (std::size_t m = 0; m < pr.size(); ++m) xs[m] = start + static_cast<double>(m) * dstep;
-          if (!FitBlurredSteps(xs, pr, inner_offsets[k], &sigma_guess, &e, &contrast)) continue;
+        } else if (model_phase && prof.inner != 0.0) {
+          const double start = prof.inner - half;
+          const double dstep = (reach - start) / static_cast<double>(size - 1);
+          xs.resize(size);
+          for (std::size_t m = 0; m < size; ++m) xs[m] = start + static_cast<double>(m) * dstep;
+          if (!FitBlurredSteps(xs, pr, prof.inner, &sigma_guess, &e, &contrast)) continue;
           if (!(std::abs(e) < reach)) continue;
         } else {
           double integral = 0;
-          for (std::size_t m = 0; m + 1 < pr.size(); ++m) integral += 0.5 * (pr[m] + pr[m + 1]);
+          for (std::size_t m = 0; m + 1 < size; ++m) integral += 0.5 * (pr[m] + pr[m + 1]);
           integral *= ds;
-          const double dark = pr.front(), light = pr.back();
+          const double dark = pr[0], light = pr[size - 1];
           contrast = light - dark;
           if (std::abs(dark - light) < 1e-9) continue;
           e = (integral - dark * reach - light * reach) / (dark - light);
           if (!(std::abs(e) < reach)) continue;
         }
         if (std::abs(contrast) < std::max(options.min_contrast_dn, 1e-6)) continue;
-        const auto f = space.FromPixel(frames[k].first + e * frames[k].second);
+        const auto f = space.FromPixel(prof.point + e * prof.normal);
         if (!f) continue;
         pts.push_back(*f);
         weights.push_back(std::abs(contrast));
