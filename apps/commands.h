@@ -212,6 +212,7 @@ struct LiveOptions {
   int full_search_interval = 3;      // budget of 3 cameras at 30 frames/s on 2 cores needs them)
   bool full_search_on_loss = false;  // also search whole frames when a tracked tag is lost
   bool stagger_full_searches = false;  // the cameras' full searches in turn
+  bool background_full_searches = true;  // full searches on worker threads, frames never wait
   double decimate = 1.0;
   std::string markers_out;           // also write the tracked markers (.c3d/.trc/.csv)
   std::string stats_out;             // the figures as JSON

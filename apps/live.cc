@@ -359,6 +359,7 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
   fe_options.full_search_interval = options.full_search_interval;
   fe_options.full_search_on_loss = options.full_search_on_loss;
   fe_options.stagger_full_searches = options.stagger_full_searches;
+  fe_options.background_full_search = options.background_full_searches;
   frontend::MarkerFrontEnd fe(
       rig, spec,
       spec.spheres() ? ReferenceLayout(options.reference.empty() ? options.model : options.reference,

@@ -465,6 +465,12 @@ int main(int argc, char** argv) {
   live_cmd->add_flag("--stagger-full-searches", live.stagger_full_searches,
                      "with --tracking-windows: the cameras take their full searches in turn, one "
                      "camera a frame (a steadier latency, a higher median, fewer tags)");
+  live_cmd->add_flag("--background-full-searches,!--blocking-full-searches",
+                     live.background_full_searches,
+                     "with --tracking-windows: full searches run on a worker thread per camera "
+                     "and their new tags join the windows when done, so no frame waits for one "
+                     "(default; --blocking-full-searches: the frame waits, about 17 % more "
+                     "values, 3 x the p95 latency)");
   live_cmd->add_option("--decimate", live.decimate, "libapriltag quad decimation for full searches")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 8.0));

@@ -4,6 +4,8 @@ meshsteer_add_library(meshsteer_frontend
   SRCS marker_frontend.cc
   DEPS meshsteer_core meshsteer_reconstruct
   PRIVATE_DEPS meshsteer_detect)
+find_package(Threads REQUIRED)
+target_link_libraries(meshsteer_frontend PRIVATE Threads::Threads)
 
 # Ground truth: a short rendered scene of the synthetic world (a test-only dependency).
 meshsteer_add_test(frontend_marker_frontend_test SRCS marker_frontend_test.cc

@@ -1,7 +1,15 @@
 #include "vision/frontend/marker_frontend.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <chrono>
+#include <condition_variable>
+#include <cstring>
 #include <map>
+#include <mutex>
+#include <thread>
 
 #include "core/error.h"
 #include "vision/detect/apriltag_detector.h"
@@ -21,6 +29,84 @@ namespace {
 
 using Corners = std::array<Eigen::Vector2d, 4>;
 
+// One camera's background full-frame search (FrontEndOptions::background_full_search): a worker
+// thread with its own detector, a copy of the frame it searches, and the last finished result.
+class BackgroundSearch {
+ public:
+  BackgroundSearch(const detect::AprilTagDetectorOptions& options, const Camera* camera)
+      : detector_(detect::AprilTagDetector::Create(options)), camera_(camera) {
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~BackgroundSearch() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    changed_.notify_all();
+    thread_.join();
+  }
+  BackgroundSearch(const BackgroundSearch&) = delete;
+  BackgroundSearch& operator=(const BackgroundSearch&) = delete;
+
+  // Starts a search of a copy of `image` unless one is running; false if one is.
+  bool Start(const ImageView& image) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (busy_) return false;
+    const std::size_t row = static_cast<std::size_t>(image.width) * image.channels;
+    pixels_.resize(row * image.height);
+    for (int y = 0; y < image.height; ++y)
+      std::memcpy(pixels_.data() + y * row, image.data + y * image.stride_bytes, row);
+    view_ = ImageView{image.width, image.height, image.channels, row, pixels_.data()};
+    busy_ = true;
+    changed_.notify_all();
+    return true;
+  }
+  // The finished search's result, once.
+  std::optional<detect::TagDetectionResult> Take() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!result_) return std::nullopt;
+    std::optional<detect::TagDetectionResult> r = std::move(result_);
+    result_.reset();
+    return r;
+  }
+  void Wait() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [this] { return !busy_; });
+  }
+
+ private:
+  void Run() {
+    // Below the camera threads: their windows come first. Best effort (may be refused).
+    setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      changed_.wait(lock, [this] { return stop_ || busy_; });
+      if (stop_) return;
+      lock.unlock();
+      std::optional<detect::TagDetectionResult> r;
+      try {
+        r = detector_->Detect(view_, camera_);
+      } catch (const std::exception&) {
+        // The frame was checked when it arrived; a failure here loses one search, nothing else.
+      }
+      lock.lock();
+      result_ = std::move(r);
+      busy_ = false;
+      changed_.notify_all();
+    }
+  }
+
+  std::unique_ptr<detect::AprilTagDetector> detector_;
+  const Camera* camera_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::vector<std::uint8_t> pixels_;
+  ImageView view_;
+  bool busy_ = false, stop_ = false;
+  std::optional<detect::TagDetectionResult> result_;
+  std::thread thread_;  // last: started after the members above exist
+};
+
 struct CameraState {
   std::unique_ptr<detect::AprilTagDetector> tags;
   std::unique_ptr<detect::ColourMarkerDetector> colours;
@@ -29,6 +115,7 @@ struct CameraState {
   // Tracking mode: the spec tags of the last two frames (id -> corners).
   std::map<int, Corners> last, before_last;
   int frames_since_full = 0;
+  std::unique_ptr<BackgroundSearch> background;
 };
 
 }  // namespace
@@ -40,6 +127,27 @@ struct MarkerFrontEnd::Impl {
   std::vector<CameraState> cameras;
   std::optional<reconstruct::ColourMarkerTracker> colour_tracker;
 
+  // Tracking mode: windows around the tags of the last frame, moved at constant velocity when
+  // the tag was also seen the frame before.
+  static std::vector<detect::TagPrediction> Predictions(const CameraState& s) {
+    std::vector<detect::TagPrediction> predictions;
+    for (const auto& [id, corners] : s.last) {
+      detect::TagPrediction p;
+      p.id = id;
+      p.corners_px = corners;
+      if (const auto it = s.before_last.find(id); it != s.before_last.end())
+        for (int k = 0; k < 4; ++k) p.corners_px[k] += corners[k] - it->second[k];
+      predictions.push_back(p);
+    }
+    return predictions;
+  }
+
+  int SpecTags(const detect::TagDetectionResult& found) const {
+    int n = 0;
+    for (const detect::TagDetection& t : found.tags) n += spec.FindTag(t.id) ? 1 : 0;
+    return n;
+  }
+
   void DetectTags(int c, const ImageView& image, CameraState* s) {
     const Camera& camera = rig.cameras[c].camera;
     CameraFrameResult& r = s->result;
@@ -47,29 +155,39 @@ struct MarkerFrontEnd::Impl {
     bool full = true;
     const bool first = s->counts.frames == 0;  // counted by Detect after this
     const bool scheduled = first || s->frames_since_full + 1 >= options.full_search_interval;
-    if (options.tracking_mode && !scheduled && s->last.empty()) {
-      // Nothing to track: search the whole frame now, or (full_search_on_loss == false) wait for
-      // the next scheduled full search.
-      full = options.full_search_on_loss;
-    } else if (options.tracking_mode && !scheduled) {
-      std::vector<detect::TagPrediction> predictions;
-      for (const auto& [id, corners] : s->last) {
-        detect::TagPrediction p;
-        p.id = id;
-        p.corners_px = corners;
-        // Constant velocity when the tag was also seen the frame before.
-        if (const auto it = s->before_last.find(id); it != s->before_last.end())
-          for (int k = 0; k < 4; ++k) p.corners_px[k] += corners[k] - it->second[k];
-        predictions.push_back(p);
+    if (s->background && !first) {
+      full = false;
+      // A finished search's new tags join the windows.
+      if (std::optional<detect::TagDetectionResult> done = s->background->Take()) {
+        ++s->counts.full_searches;
+        for (const detect::TagDetection& t : done->tags) {
+          if (!spec.FindTag(t.id) || s->last.count(t.id)) continue;
+          s->last[t.id] = t.corners_px;
+          s->before_last.erase(t.id);  // no velocity from an older sighting
+          ++r.background_tags_added;
+        }
       }
-      found = s->tags->Track(image, predictions, &camera);
-      int spec_tags = 0;
-      for (const detect::TagDetection& t : found.tags) spec_tags += spec.FindTag(t.id) ? 1 : 0;
-      full = options.full_search_on_loss && spec_tags < static_cast<int>(s->last.size());
+      bool search = scheduled || s->last.empty();
+      if (!s->last.empty()) {
+        found = s->tags->Track(image, Predictions(*s), &camera);
+        search = search || (options.full_search_on_loss &&
+                            SpecTags(found) < static_cast<int>(s->last.size()));
+      }
+      r.background_search_started = search && s->background->Start(image);
+      s->frames_since_full = r.background_search_started ? 0 : s->frames_since_full + 1;
+    } else {
+      if (options.tracking_mode && !scheduled && s->last.empty()) {
+        // Nothing to track: search the whole frame now, or (full_search_on_loss == false) wait
+        // for the next scheduled full search.
+        full = options.full_search_on_loss;
+      } else if (options.tracking_mode && !scheduled) {
+        found = s->tags->Track(image, Predictions(*s), &camera);
+        full = options.full_search_on_loss && SpecTags(found) < static_cast<int>(s->last.size());
+      }
+      if (full) found = s->tags->Detect(image, &camera);
+      s->frames_since_full = full ? 0 : s->frames_since_full + 1;
     }
-    if (full) found = s->tags->Detect(image, &camera);
     r.full_search = full;
-    s->frames_since_full = full ? 0 : s->frames_since_full + 1;
     // Staggered schedules: camera c's second full search comes c * interval / cameras frames
     // later than camera 0's, so that the cameras take their full searches in turn.
     if (full && first && options.stagger_full_searches)
@@ -128,7 +246,12 @@ MarkerFrontEnd::MarkerFrontEnd(const CameraRig& rig, const reconstruct::Tracking
                                 : (spec.tag_family.empty() ? "tag36h11" : spec.tag_family));
     det.quad_decimate = options.decimate;
     det.max_hamming = options.max_hamming;
-    for (CameraState& s : impl_->cameras) s.tags = detect::AprilTagDetector::Create(det);
+    for (int c = 0; c < rig.num_cameras(); ++c) {
+      CameraState& s = impl_->cameras[c];
+      s.tags = detect::AprilTagDetector::Create(det);
+      if (options.tracking_mode && options.background_full_search)
+        s.background = std::make_unique<BackgroundSearch>(det, &impl_->rig.cameras[c].camera);
+    }
   }
 }
 
@@ -179,6 +302,11 @@ void MarkerFrontEnd::Skip(int camera) {
 const CameraFrameResult& MarkerFrontEnd::last(int camera) const {
   MESHSTEER_CHECK(camera >= 0 && camera < num_cameras());
   return impl_->cameras[camera].result;
+}
+
+void MarkerFrontEnd::WaitForBackgroundSearches() {
+  for (CameraState& s : impl_->cameras)
+    if (s.background) s.background->Wait();
 }
 
 reconstruct::FrameTriangulation MarkerFrontEnd::Reconstruct(double dt_s) {

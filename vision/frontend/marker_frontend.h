@@ -51,6 +51,15 @@ struct FrontEndOptions {
   // The cameras' scheduled full searches in turn (camera c's shifted by c * interval / cameras
   // frames), not all in the same frame: a frame set's cost is then nearly the same every frame.
   bool stagger_full_searches = false;
+  // Tracking mode: the full-frame searches run in the background instead, on a copy of the
+  // frame, one worker thread per camera at a lower priority (nice +10). Detect() then returns
+  // the windows' detections at once, so a frame never waits for a full search (live's latency):
+  // the tags the search found that the windows do not track yet enter the windows of the first
+  // frame after it finished, a frame or two later than a blocking search would see them. A
+  // camera's first frame is still searched whole at once; with nothing to track, or (with
+  // full_search_on_loss) a tag lost, a new search starts as soon as the worker is free. The
+  // results then depend on timing; WaitForBackgroundSearches() makes them repeatable.
+  bool background_full_search = false;
 
   std::string Check() const;  // empty if valid, else what is wrong
 };
@@ -62,6 +71,8 @@ struct CameraFrameResult {
   // Tags: the corners of each observation (same order as observations); empty for colour blobs.
   std::vector<std::array<Eigen::Vector2d, 4>> tag_corners;
   bool full_search = true;         // tags: the whole frame was searched (not tracking windows)
+  bool background_search_started = false;  // tags: a background full search of this frame began
+  int background_tags_added = 0;   // tags: windows opened from a finished background search
   double detect_ms = 0.0;
 };
 
@@ -70,7 +81,8 @@ struct CameraCounts {
   std::int64_t frames = 0;
   std::int64_t detections = 0;    // detections of spec markers (tags or blobs)
   std::int64_t foreign_tags = 0;  // tags whose id the spec does not name
-  std::int64_t full_searches = 0; // tags: frames searched whole (the rest: tracking windows)
+  std::int64_t full_searches = 0; // tags: frames searched whole (the rest: tracking windows),
+                                  // background searches counted when they finish
   double detect_ms = 0.0;         // total
 };
 
@@ -97,6 +109,9 @@ class MarkerFrontEnd {
   // The camera delivered no frame for this time step.
   void Skip(int camera);
   const CameraFrameResult& last(int camera) const;
+  // Blocks until no background full search is running (background_full_search); a finished
+  // search's tags enter the windows at that camera's next Detect().
+  void WaitForBackgroundSearches();
 
   // The 3D markers of this time step from the cameras' last Detect() (not Skip()); dt_s is the
   // time since the previous step (the colour tracker's prediction).

@@ -50,9 +50,12 @@ class MarkerFrontEndTest : public ::testing::Test {
     std::int64_t full_searches = 0;
     std::int64_t frames = 0;
     int max_full_per_frame = 0;  // most cameras searching whole in one frame (after the first)
+    int background_started = 0;  // background full searches started
+    int background_tags = 0;     // windows opened from their results
   };
 
-  static Accuracy Track(const FrontEndOptions& options) {
+  // wait_for_background: each frame's background searches finish before the next frame.
+  static Accuracy Track(const FrontEndOptions& options, bool wait_for_background = false) {
     const CameraRig rig = ReadRig((Scene() / "rig.yaml").string());
     const reconstruct::TrackingSpec spec =
         reconstruct::ReadTrackingSpec((Scene() / "markers.yaml").string());
@@ -72,8 +75,13 @@ class MarkerFrontEndTest : public ::testing::Test {
         }
         fe.Detect(c, frame.view(), frame.index, frame.timestamp_s);
       }
+      if (wait_for_background) fe.WaitForBackgroundSearches();
       int full_now = 0;
-      for (int c = 0; c < rig.num_cameras(); ++c) full_now += fe.last(c).full_search ? 1 : 0;
+      for (int c = 0; c < rig.num_cameras(); ++c) {
+        full_now += fe.last(c).full_search ? 1 : 0;
+        a.background_started += fe.last(c).background_search_started ? 1 : 0;
+        a.background_tags += fe.last(c).background_tags_added;
+      }
       if (f > 0) a.max_full_per_frame = std::max(a.max_full_per_frame, full_now);
       const reconstruct::FrameTriangulation t = fe.Reconstruct(1.0 / 30);
       for (int m = 0; m < fe.num_markers(); ++m) {
@@ -174,6 +182,48 @@ TEST_F(MarkerFrontEndTest, WindowsOnScheduleBoundTheCostOfAFrame) {
     EXPECT_GT(a->tracked, 0.75 * on_loss.tracked);
     EXPECT_LT(a->rms_mm, 3.0);
   }
+}
+
+// Background full searches (live's default): no frame after the first waits for a full search;
+// a search's new tags enter the windows one frame later than a blocking search would find them.
+// With every search finished before the next frame the run is repeatable: the same schedule
+// (frames 0, 3, ..., 21: 24 searches). Measured (24 frames, 3 cameras): blocking 49 values,
+// background waited for 42 (cards turning into view are seen a frame later), free-running 34
+// (here the three workers share a core with the loop that feeds them frames as fast as it can;
+// in live the frames come at the camera's rate); RMS 0.42-0.52 mm, none wrong.
+TEST_F(MarkerFrontEndTest, BackgroundFullSearchesKeepEveryFrameToItsWindows) {
+  FrontEndOptions o;
+  o.tracking_mode = true;
+  o.full_search_interval = 3;
+  o.full_search_on_loss = false;
+  const Accuracy blocking = Track(o);
+  o.background_full_search = true;
+  const Accuracy waited = Track(o, true);
+  const Accuracy free_running = Track(o, false);
+  std::printf("blocking full searches: %d values, %lld searches, at most %d cameras a frame; "
+              "background, waited for: %d values, %lld searches (%d started), %d windows opened "
+              "from them, at most %d cameras a frame searched whole; free-running: %d values, "
+              "%lld background searches finished of %d started; RMS %.2f / %.2f / %.2f mm\n",
+              blocking.tracked, static_cast<long long>(blocking.full_searches),
+              blocking.max_full_per_frame, waited.tracked,
+              static_cast<long long>(waited.full_searches), waited.background_started,
+              waited.background_tags, waited.max_full_per_frame, free_running.tracked,
+              static_cast<long long>(free_running.full_searches - 3), free_running.background_started,
+              blocking.rms_mm, waited.rms_mm, free_running.rms_mm);
+  EXPECT_EQ(blocking.max_full_per_frame, 3);
+  for (const Accuracy* a : {&waited, &free_running}) {
+    EXPECT_EQ(a->max_full_per_frame, 0);
+    EXPECT_EQ(a->wrong, 0);
+    EXPECT_LT(a->rms_mm, 3.0);
+    EXPECT_GT(a->tracked, 0);
+  }
+  // Waited for: the first frame's 3 blocking searches + 7 started per camera, all finished, and
+  // their tags used (cards turning into view).
+  EXPECT_EQ(waited.background_started, 21);
+  EXPECT_EQ(waited.full_searches, 24);
+  EXPECT_GT(waited.background_tags, 0);
+  EXPECT_GE(waited.tracked, 0.8 * blocking.tracked);
+  EXPECT_LT(waited.rms_mm, blocking.rms_mm * 1.1 + 0.05);
 }
 
 TEST_F(MarkerFrontEndTest, AFrameOfTheWrongSizeIsRefusedAndASkippedCameraGivesNoView) {
