@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -152,6 +153,9 @@ std::string AprilTagDetectorOptions::Check() const {
   if (bad(track_margin_px) || track_margin_px < 0 || track_margin_px > 1000) {
     return "track_margin_px must be in [0, 1000]";
   }
+  if (bad(track_upsample_below_px) || track_upsample_below_px < 0 || track_upsample_below_px > 1000) {
+    return "track_upsample_below_px must be in [0, 1000]";
+  }
   return "";
 }
 
@@ -164,6 +168,7 @@ struct AprilTagDetector::Impl {
   DetectorHandle full;   // full frame, options' decimation
   DetectorHandle track;  // tracking windows, no decimation
   cv::Mat gray_storage;
+  cv::Mat upsampled_storage;
 
   ~Impl() {
     // The detectors reference the families: remove them before they are destroyed.
@@ -194,14 +199,21 @@ struct AprilTagDetector::Impl {
     return GrayView{gray_storage.cols, gray_storage.rows, gray_storage.step[0], gray_storage.data};
   }
 
-  // Runs libapriltag on a window of the grey image; appends detections (full-image pixels).
-  void Run(apriltag_detector_t* td, const GrayView& g, const Rect& r, std::vector<TagDetection>* out) const {
+  // Runs libapriltag on a window of the grey image, at `upsample` times its resolution;
+  // appends detections (full-image pixels).
+  void Run(apriltag_detector_t* td, const GrayView& g, const Rect& r, std::vector<TagDetection>* out,
+           int upsample = 1) {
     // libapriltag 3.3 crashes (apriltag_quad_thresh) on tiny images; no tag fits in them anyway.
     const double min_size = kMinSearchSizePx * std::max(1.0f, td->quad_decimate);
     if (r.x1 - r.x0 < min_size || r.y1 - r.y0 < min_size) return;
-    image_u8_t im{r.x1 - r.x0, r.y1 - r.y0, static_cast<int32_t>(g.stride),
-                  const_cast<std::uint8_t*>(g.data) + static_cast<std::size_t>(r.y0) * g.stride +
-                      static_cast<std::size_t>(r.x0)};
+    std::uint8_t* window = const_cast<std::uint8_t*>(g.data) +
+                           static_cast<std::size_t>(r.y0) * g.stride + static_cast<std::size_t>(r.x0);
+    cv::Mat searched(r.y1 - r.y0, r.x1 - r.x0, CV_8UC1, window, g.stride);
+    if (upsample > 1) {
+      cv::resize(searched, upsampled_storage, cv::Size(), upsample, upsample, cv::INTER_LANCZOS4);
+      searched = upsampled_storage;
+    }
+    image_u8_t im{searched.cols, searched.rows, static_cast<int32_t>(searched.step[0]), searched.data};
     const Detections dets(apriltag_detector_detect(td, &im));
     for (int i = 0; i < dets.size(); ++i) {
       const apriltag_detection_t* d = dets[i];
@@ -210,11 +222,13 @@ struct AprilTagDetector::Impl {
       t.id = d->id;
       t.hamming = d->hamming;
       t.decision_margin = d->decision_margin;
-      const Eigen::Vector2d offset(r.x0 - 0.5, r.y0 - 0.5);  // libapriltag: centres at +0.5
+      // libapriltag: pixel centres at +0.5, so its coordinates scale with the upsampling.
+      const Eigen::Vector2d offset(r.x0 - 0.5, r.y0 - 0.5);
+      const double s = 1.0 / upsample;
       for (int k = 0; k < 4; ++k) {
-        t.corners_px[static_cast<std::size_t>(k)] = Eigen::Vector2d(d->p[k][0], d->p[k][1]) + offset;
+        t.corners_px[static_cast<std::size_t>(k)] = s * Eigen::Vector2d(d->p[k][0], d->p[k][1]) + offset;
       }
-      t.centre_px = Eigen::Vector2d(d->c[0], d->c[1]) + offset;
+      t.centre_px = s * Eigen::Vector2d(d->c[0], d->c[1]) + offset;
       out->push_back(t);
     }
   }
@@ -312,6 +326,7 @@ TagDetectionResult AprilTagDetector::Track(const ImageView& image,
   TagDetectionResult result;
   // One window per prediction, grown, clipped; overlapping windows merged.
   std::vector<Rect> rects;
+  std::vector<char> small;  // per window: holds a tag whose shortest side is below the threshold
   std::vector<std::pair<Rect, int>> accept;  // (grown window, id) per prediction
   for (const TagPrediction& p : predictions) {
     bool finite = true;
@@ -331,6 +346,11 @@ TagDetectionResult AprilTagDetector::Track(const ImageView& image,
     if (r.x1 - r.x0 < kMinSearchSizePx || r.y1 - r.y0 < kMinSearchSizePx) continue;  // outside
     accept.emplace_back(r, p.id);
     rects.push_back(r);
+    double shortest = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 4; ++k)
+      shortest = std::min(shortest, (p.corners_px[static_cast<std::size_t>((k + 1) % 4)] -
+                                     p.corners_px[static_cast<std::size_t>(k)]).norm());
+    small.push_back(shortest < impl_->options.track_upsample_below_px);
   }
   for (bool merged = true; merged;) {
     merged = false;
@@ -340,6 +360,8 @@ TagDetectionResult AprilTagDetector::Track(const ImageView& image,
           rects[i] = Rect{std::min(rects[i].x0, rects[j].x0), std::min(rects[i].y0, rects[j].y0),
                           std::max(rects[i].x1, rects[j].x1), std::max(rects[i].y1, rects[j].y1)};
           rects.erase(rects.begin() + static_cast<std::ptrdiff_t>(j));
+          small[i] = small[i] || small[j];
+          small.erase(small.begin() + static_cast<std::ptrdiff_t>(j));
           merged = true;
         }
       }
@@ -347,7 +369,8 @@ TagDetectionResult AprilTagDetector::Track(const ImageView& image,
   }
   const auto t0 = Clock::now();
   std::vector<TagDetection> found;
-  for (const Rect& r : rects) impl_->Run(impl_->track.td, g, r, &found);
+  for (std::size_t i = 0; i < rects.size(); ++i)
+    impl_->Run(impl_->track.td, g, rects[i], &found, small[i] ? 2 : 1);
   result.detect_ms = MsSince(t0);
   result.num_regions = static_cast<int>(rects.size());
   for (const TagDetection& t : found) {

@@ -73,6 +73,13 @@ struct AprilTagDetectorOptions {
   // grown by track_margin_fraction of the tag's size plus track_margin_px on each side.
   double track_margin_fraction = 0.5;
   double track_margin_px = 8.0;
+  // A window holding a predicted tag whose shortest side is below track_upsample_below_px is
+  // searched at twice its resolution (Lanczos), which decodes small and tilted tags that
+  // libapriltag misses at 1.5-2.5 px per cell (0: never). The corners are refined on the image
+  // itself. Measured on the synthetic trot (90 frames, 3 cameras, windows around the true
+  // tags): tags whose shortest side is 8-12 px found 105 times instead of 41, 12-16 px 267
+  // instead of 206, 16-20 px 201 instead of 187 (docs/detection.md).
+  double track_upsample_below_px = 20.0;
 
   std::string Check() const;  // empty if valid, else what is wrong (names the field)
 };

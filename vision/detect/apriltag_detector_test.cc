@@ -277,6 +277,48 @@ TEST(AprilTagDetectorTest, TrackingFindsTheSameTags) {
   EXPECT_EQ(det->Track(View(frame.image), {outside}).num_regions, 0);
 }
 
+// Tracking windows of small tags are searched at twice the resolution: more tags decode, at the
+// same accuracy. Tags of 5 cm at 3-5.5 m (about 8-16 px), tilted up to 60 degrees, three
+// frames, the predictions 1.5 px off. Measured (seed 42): 13 of 45 visible tags found at 2x, 4 at
+// 1x; refined corners mean 0.186 / 0.183 px, max 0.404 / 0.248 px.
+TEST(AprilTagDetectorTest, UpsampledWindowsDecodeSmallTags) {
+  std::mt19937 rng(meshsteer::testing::TestSeed() + 50);
+  CameraRig rig;
+  rig.cameras = {testing::TestCameras()[0]};
+  auto renderer = render::Renderer::Create(CleanOptions(), rig);
+  AprilTagDetectorOptions o;
+  auto upsampled = AprilTagDetector::Create(o);
+  o.track_upsample_below_px = 0.0;
+  auto plain = AprilTagDetector::Create(o);
+  Comparison up_cmp, plain_cmp;
+  int visible = 0, windows_upsampled = 0;
+  for (int trial = 0; trial < 3; ++trial) {
+    const render::Scene scene = testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 3.0, 5.5, 60.0 * M_PI / 180);
+    const render::RenderedFrame frame = renderer->Render(0, scene, static_cast<std::uint64_t>(trial));
+    std::vector<TagPrediction> predictions;
+    for (const auto& [id, t] : TagTruths(frame.truth)) {
+      if (!t.visible) continue;
+      ++visible;
+      TagPrediction p;
+      p.id = id;
+      for (int c = 0; c < 4; ++c) p.corners_px[static_cast<std::size_t>(c)] = t.corners[c] + Eigen::Vector2d(1.0, -1.2);
+      double shortest = 1e9;
+      for (int c = 0; c < 4; ++c) shortest = std::min(shortest, (t.corners[(c + 1) % 4] - t.corners[c]).norm());
+      windows_upsampled += shortest < 20.0;
+      predictions.push_back(p);
+    }
+    Compare(frame.truth, upsampled->Track(View(frame.image), predictions, &rig.cameras[0].camera), &up_cmp);
+    Compare(frame.truth, plain->Track(View(frame.image), predictions, &rig.cameras[0].camera), &plain_cmp);
+  }
+  std::printf("small tags, %d visible (%d with a side under 20 px): windows at 2x %s\n  windows at 1x %s\n",
+              visible, windows_upsampled, up_cmp.Text().c_str(), plain_cmp.Text().c_str());
+  ASSERT_GT(windows_upsampled, visible / 2);
+  EXPECT_GE(up_cmp.detected_visible, 1.2 * plain_cmp.detected_visible);
+  EXPECT_EQ(up_cmp.detected_invisible, 0);
+  EXPECT_LT(up_cmp.refined_stats.mean(), 1.3 * plain_cmp.refined_stats.mean() + 0.01);
+  EXPECT_LT(up_cmp.refined_stats.max, 0.5);
+}
+
 // Real photos (AprilTag's own test images and expected detections).
 struct Expected {
   int id;
