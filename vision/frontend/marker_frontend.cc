@@ -148,6 +148,23 @@ struct MarkerFrontEnd::Impl {
     return n;
   }
 
+  // The last frame's spec tags that `found` lacks, searched in windows and added to it.
+  void RecoverLost(const Camera& camera, const ImageView& image, const CameraState& s,
+                   detect::TagDetectionResult* found) const {
+    std::vector<detect::TagPrediction> lost;
+    for (const detect::TagPrediction& p : Predictions(s)) {
+      bool seen = false;
+      for (const detect::TagDetection& t : found->tags) seen = seen || t.id == p.id;
+      if (!seen) lost.push_back(p);
+    }
+    if (lost.empty()) return;
+    for (const detect::TagDetection& t : s.tags->Track(image, lost, &camera).tags) {
+      bool seen = false;
+      for (const detect::TagDetection& k : found->tags) seen = seen || k.id == t.id;
+      if (!seen) found->tags.push_back(t);
+    }
+  }
+
   void DetectTags(int c, const ImageView& image, CameraState* s) {
     const Camera& camera = rig.cameras[c].camera;
     CameraFrameResult& r = s->result;
@@ -184,7 +201,10 @@ struct MarkerFrontEnd::Impl {
         found = s->tags->Track(image, Predictions(*s), &camera);
         full = options.full_search_on_loss && SpecTags(found) < static_cast<int>(s->last.size());
       }
-      if (full) found = s->tags->Detect(image, &camera);
+      if (full) {
+        found = s->tags->Detect(image, &camera);
+        if (options.recover_lost_in_windows) RecoverLost(camera, image, *s, &found);
+      }
       s->frames_since_full = full ? 0 : s->frames_since_full + 1;
     }
     r.full_search = full;

@@ -60,6 +60,11 @@ struct FrontEndOptions {
   // full_search_on_loss) a tag lost, a new search starts as soon as the worker is free. The
   // results then depend on timing; WaitForBackgroundSearches() makes them repeatable.
   bool background_full_search = false;
+  // After a blocking full search (every frame without tracking_mode), the last frame's tags
+  // that it missed are searched in windows around their predicted corners (small tags' at
+  // twice the resolution, detect::AprilTagDetectorOptions::track_upsample_below_px): a tag that
+  // turns away or shrinks stays tracked for longer than the full search alone can find it.
+  bool recover_lost_in_windows = true;
 
   std::string Check() const;  // empty if valid, else what is wrong
 };

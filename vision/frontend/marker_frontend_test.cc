@@ -111,9 +111,10 @@ class MarkerFrontEndTest : public ::testing::Test {
 };
 testing::TempDir* MarkerFrontEndTest::dir_ = nullptr;
 
-// Measured (24 frames, 3 cameras): full frames 62 values, RMS 0.61 mm; windows with a full search
+// Measured (24 frames, 3 cameras; before the lost tags' windows after full searches and the 2x
+// windows of small tags): full frames 62 values, RMS 0.61 mm; windows with a full search
 // every 2 / 3 / 5 / 10 frames: 57 / 52 / 43 / 39 values in 45 / 32 / 24 / 20 of 72 frames
-// searched whole. Cards turning into view are only found by the next full search: the windows
+// searched whole. Now: full frames 66, every 2 / 10 frames 61 / 45. Cards turning into view are only found by the next full search: the windows
 // trade values for time, which is why tracking mode is off by default.
 TEST_F(MarkerFrontEndTest, TrackingWindowsAreAsAccurateButMissCardsTurningIntoView) {
   FrontEndOptions full;
@@ -182,6 +183,23 @@ TEST_F(MarkerFrontEndTest, WindowsOnScheduleBoundTheCostOfAFrame) {
     EXPECT_GT(a->tracked, 0.75 * on_loss.tracked);
     EXPECT_LT(a->rms_mm, 3.0);
   }
+}
+
+// recover_lost_in_windows (the default): after each full search, last frame's tags that it
+// missed are searched in windows (small ones at twice the resolution). Measured (24 frames, 3
+// cameras, full frames): 66 values instead of 62, RMS 0.61 mm either way, none wrong.
+TEST_F(MarkerFrontEndTest, FullSearchesKeepTheirLostTagsInWindows) {
+  FrontEndOptions o;
+  const Accuracy with = Track(o);
+  o.recover_lost_in_windows = false;
+  const Accuracy without = Track(o);
+  std::printf("full frames with lost tags searched in windows: %d values, RMS %.2f mm; without: "
+              "%d values, RMS %.2f mm\n",
+              with.tracked, with.rms_mm, without.tracked, without.rms_mm);
+  EXPECT_GT(with.tracked, without.tracked);
+  EXPECT_EQ(with.wrong, 0);
+  EXPECT_LT(with.rms_mm, without.rms_mm * 1.1 + 0.05);
+  EXPECT_EQ(with.full_searches, with.frames);
 }
 
 // Background full searches (live's default): no frame after the first waits for a full search;
