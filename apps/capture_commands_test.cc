@@ -328,7 +328,29 @@ TEST(RecordCommand, ClearErrorsForBadRequests) {
   o = Record(dir / "t", {"/dev/video0"}, 5);
   o.size = "1280by720";
   EXPECT_THAT(testing::InputErrorMessage([&] { RunRecord(o, out); }), HasSubstr("not WIDTHxHEIGHT"));
+  o = Record(dir / "t", {"/dev/video0"}, 5);
+  o.exposure_ms = 4;
+  o.lock_controls = false;
+  EXPECT_THAT(testing::InputErrorMessage([&] { RunRecord(o, out); }),
+              HasSubstr("--exposure-ms: needs the exposure locked"));
   EXPECT_FALSE(fs::exists(dir / "t"));  // nothing written for a refused request
+}
+
+TEST(RecordCommand, SetsTheExposureTimeAndSaysSo) {
+  testing::TempDir dir;
+  EmulatedV4l2 emulator;
+  EmulatedDeviceOptions a;
+  a.formats = SmallFormats();
+  emulator.AddDevice(a);
+  ScopedV4l2Syscalls installed(&emulator);
+  RecordOptions o = Record(dir / "take", {"/dev/video0"}, 3);
+  o.exposure_ms = 4;
+  std::ostringstream out;
+  ASSERT_EQ(RunRecord(o, out), 0) << out.str();
+  EXPECT_THAT(out.str(), HasSubstr("exposure_time: 'Exposure Time, Absolute' 25.0 ms -> 4.0 ms"));
+  EXPECT_EQ(emulator.ControlValue("/dev/video0", V4L2_CID_EXPOSURE_ABSOLUTE), 40);
+  EXPECT_THAT(testing::ReadTextFile(dir / "take" / "take.txt"),
+              HasSubstr("cam0.lock.exposure_time: 'Exposure Time, Absolute' 25.0 ms -> 4.0 ms"));
 }
 
 // A child records from a real-time emulated camera until the parent signals it. If a check

@@ -213,6 +213,7 @@ struct LiveOptions {
   bool full_search_on_loss = false;  // also search whole frames when a tracked tag is lost
   bool stagger_full_searches = false;  // the cameras' full searches in turn
   bool background_full_searches = true;  // full searches on worker threads, frames never wait
+  double exposure_ms = 0.0;          // V4L2 cameras: the exposure time to set (0: leave it)
   double decimate = 1.0;
   std::string markers_out;           // also write the tracked markers (.c3d/.trc/.csv)
   std::string stats_out;             // the figures as JSON
@@ -240,6 +241,7 @@ struct RecordOptions {
   std::int64_t frames = 0;           // stop after this many frames per camera (0: no limit)
   double seconds = 0;                // stop after this long (0: no limit); neither: until Ctrl-C
   bool lock_controls = true;         // auto exposure / focus / white balance off where present
+  double exposure_ms = 0.0;          // with the locks: the exposure time to set (0: leave it)
   int buffers = 4;
   int timeout_ms = 2000;             // a camera silent this long has stalled (it stops)
   bool force = false;                // replace an existing take

@@ -332,7 +332,17 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
     CameraThread& cam = cams[c];
     cam.path = options.cameras[c];
     cam.device = capture::IsV4l2DevicePath(cam.path);
-    cam.source = capture::OpenFrameSource(cam.path);
+    if (cam.device && options.exposure_ms > 0) {
+      capture::V4l2StreamOptions stream;
+      stream.exposure_ms = options.exposure_ms;
+      stream.Check();
+      auto v4l2 = capture::OpenV4l2FrameSource(cam.path, stream);
+      for (const capture::V4l2LockResult& l : v4l2->locks())
+        if (l.what == "exposure_time") out << cam.path << ": exposure time: " << l.message << "\n";
+      cam.source = std::move(v4l2);
+    } else {
+      cam.source = capture::OpenFrameSource(cam.path);
+    }
     if (const std::string why = frontend::SizeMismatch(rig, c, cam.source->width(),
                                                        cam.source->height(), options.rig);
         !why.empty())

@@ -465,6 +465,10 @@ int main(int argc, char** argv) {
   live_cmd->add_flag("--stagger-full-searches", live.stagger_full_searches,
                      "with --tracking-windows: the cameras take their full searches in turn, one "
                      "camera a frame (a steadier latency, a higher median, fewer tags)");
+  live_cmd->add_option("--exposure-ms", live.exposure_ms,
+                       "V4L2 cameras: exposure time to set in manual mode, ms (0: leave it; a "
+                       "short time keeps moving markers sharp)")
+      ->check(CLI::Range(0.0, 10000.0));
   live_cmd->add_flag("--background-full-searches,!--blocking-full-searches",
                      live.background_full_searches,
                      "with --tracking-windows: full searches run on a worker thread per camera "
@@ -509,6 +513,10 @@ int main(int argc, char** argv) {
   record_cmd->add_option("--timeout", record.timeout_ms, "ms without a frame before a camera counts as stalled")
       ->capture_default_str();
   record_cmd->add_flag("--no-lock", record_no_lock, "keep automatic exposure, focus and white balance");
+  record_cmd->add_option("--exposure-ms", record.exposure_ms,
+                         "exposure time to set in manual mode, ms (0: leave it; a short time "
+                         "keeps moving markers sharp)")
+      ->check(CLI::Range(0.0, 10000.0));
   record_cmd->add_flag("--quiet", record_quiet, "no progress bar");
   record_cmd->add_flag("--force", record.force, "replace an existing take");
   record_cmd->callback([&] {

@@ -277,6 +277,8 @@ int RunRecord(const RecordOptions& options, std::ostream& out) {
   stream.buffers = options.buffers;
   stream.timeout_ms = options.timeout_ms;
   stream.lock_exposure = stream.lock_focus = stream.lock_white_balance = options.lock_controls;
+  stream.exposure_ms = options.exposure_ms;
+  stream.Check();
 
   // Open and negotiate every camera before touching the take folder.
   std::vector<std::unique_ptr<Camera>> cameras;

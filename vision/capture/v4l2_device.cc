@@ -20,6 +20,12 @@
 namespace meshsteer::capture {
 namespace {
 
+std::string FormatDouble(double v, int decimals) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", decimals, v);
+  return b;
+}
+
 class RealSyscalls : public V4l2Syscalls {
  public:
   int Open(const char* path, int flags) override { return ::open(path, flags); }
@@ -154,6 +160,10 @@ void V4l2StreamOptions::Check() const {
     ThrowInputError("--rate", "", "must be 0..10000 frames/s");
   if ((width == 0) != (height == 0)) ThrowInputError("--size", "", "give both width and height");
   if (width > 16384 || height > 16384) ThrowInputError("--size", "", "larger than 16384 pixels");
+  if (!(exposure_ms >= 0 && exposure_ms <= 10000))
+    ThrowInputError("--exposure-ms", "", "must be 0..10000 ms");
+  if (exposure_ms > 0 && !lock_exposure)
+    ThrowInputError("--exposure-ms", "", "needs the exposure locked (it is set in manual mode)");
 }
 
 bool V4l2Frame::error_flag() const { return flags & V4L2_BUF_FLAG_ERROR; }
@@ -510,6 +520,31 @@ std::vector<V4l2LockResult> V4l2Device::LockControls(const V4l2StreamOptions& op
   if (options.lock_exposure) {
     // Keep the frame rate constant in low light (UVC's "exposure, dynamic framerate").
     if (const V4l2Control* p = find(V4L2_CID_EXPOSURE_AUTO_PRIORITY)) set(*p, 0);
+  }
+  if (options.lock_exposure && options.exposure_ms > 0) {
+    V4l2LockResult r;
+    r.what = "exposure_time";
+    const V4l2Control* c = find(V4L2_CID_EXPOSURE_ABSOLUTE);
+    if (!c) {
+      r.message = "no exposure time control: " + FormatDouble(options.exposure_ms, 1) +
+                  " ms not set (left as the device has it)";
+    } else {
+      r.present = true;
+      const auto ms = [](std::int64_t v) { return FormatDouble(v / 10.0, 1) + " ms"; };
+      std::int64_t v = std::llround(options.exposure_ms * 10.0);  // 100 us units
+      v = std::clamp(v, c->minimum, c->maximum);
+      if (c->step > 1) v = c->minimum + (v - c->minimum + c->step / 2) / c->step * c->step;
+      v = std::min(v, c->maximum);
+      const std::string before = c->has_current ? ms(c->current) : "?";
+      const std::string err = set(*c, v);
+      r.locked = err.empty();
+      r.message = "'" + c->name + "' " + before + " -> " + ms(v);
+      if (std::abs(v / 10.0 - options.exposure_ms) > 0.05)
+        r.message += " (asked " + FormatDouble(options.exposure_ms, 1) + " ms; the device takes " +
+                     ms(c->minimum) + " to " + ms(c->maximum) + ")";
+      if (!err.empty()) r.message += ": failed: " + err;
+    }
+    results.push_back(r);
   }
   lock("focus", options.lock_focus, V4L2_CID_FOCUS_AUTO, 0, "off", 0, 0, "");
   lock("white_balance", options.lock_white_balance, V4L2_CID_AUTO_WHITE_BALANCE, 0, "off",

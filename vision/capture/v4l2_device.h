@@ -106,6 +106,11 @@ struct V4l2StreamOptions {
   bool lock_exposure = true;            // auto exposure off where the device has the control
   bool lock_focus = true;               // auto focus off
   bool lock_white_balance = true;       // auto white balance off
+  // With lock_exposure: the exposure time to set (ms; V4L2_CID_EXPOSURE_ABSOLUTE, in 100 us
+  // units, clamped to the device's range and step); 0 leaves the time the device has. A short
+  // time keeps moving markers sharp (8 ms of exposure smears a trotting horse's leg cards by
+  // several pixels: docs/detection.md).
+  double exposure_ms = 0.0;
   void Check() const;                   // InputError for values out of range
 };
 
@@ -119,7 +124,7 @@ struct V4l2Negotiated {
 
 // One control lock: which control, what happened.
 struct V4l2LockResult {
-  std::string what;      // "exposure", "focus", "white_balance"
+  std::string what;      // "exposure", "exposure_time", "focus", "white_balance"
   bool present = false;  // the device has an automatic mode for it
   bool locked = false;   // the automatic mode is now off
   std::string message;   // e.g. "auto_exposure 3 -> 1 (manual)", "no auto-focus control"

@@ -277,6 +277,31 @@ TEST(V4l2Device, LocksExposureFocusAndWhiteBalance) {
   EXPECT_EQ(f.emulator.ControlValue("/dev/video0", V4L2_CID_BRIGHTNESS), 128);  // untouched
 }
 
+// --exposure-ms: set in manual mode, in the driver's 100 us units, clamped to its range.
+TEST(V4l2Device, SetsTheExposureTimeInManualMode) {
+  Fixture f(EmulatedDeviceOptions{});
+  auto device = V4l2Device::Open("/dev/video0");
+  V4l2StreamOptions o;
+  o.exposure_ms = 2.5;
+  auto locks = device->LockControls(o);
+  ASSERT_EQ(locks.size(), 4u);
+  EXPECT_EQ(locks[1].what, "exposure_time");
+  EXPECT_TRUE(locks[1].locked) << locks[1].message;
+  EXPECT_EQ(f.emulator.ControlValue("/dev/video0", V4L2_CID_EXPOSURE_AUTO), V4L2_EXPOSURE_MANUAL);
+  EXPECT_EQ(f.emulator.ControlValue("/dev/video0", V4L2_CID_EXPOSURE_ABSOLUTE), 25);
+  EXPECT_THAT(locks[1].message, HasSubstr("'Exposure Time, Absolute' 25.0 ms -> 2.5 ms"));
+  o.exposure_ms = 0.1;  // below the emulated device's 0.3 ms
+  locks = device->LockControls(o);
+  EXPECT_EQ(f.emulator.ControlValue("/dev/video0", V4L2_CID_EXPOSURE_ABSOLUTE), 3);
+  EXPECT_THAT(locks[1].message, HasSubstr("asked 0.1 ms; the device takes 0.3 ms to 204.7 ms"));
+  // Out of range, or without the lock: refused before anything is set.
+  o.exposure_ms = -1;
+  EXPECT_THAT(testing::InputErrorMessage([&] { o.Check(); }), HasSubstr("--exposure-ms"));
+  o.exposure_ms = 4;
+  o.lock_exposure = false;
+  EXPECT_THAT(testing::InputErrorMessage([&] { o.Check(); }), HasSubstr("needs the exposure locked"));
+}
+
 TEST(V4l2Device, ReportsAbsentControlsWithoutFailing) {
   EmulatedDeviceOptions cam;
   cam.controls = {
