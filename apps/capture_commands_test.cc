@@ -277,13 +277,21 @@ TEST(RecordCommand, CorruptMjpegIsCountedAndLeftOutOfTheVideo) {
   EXPECT_EQ(CheckVideoAgainstCsv(take / "cam0.avi", rows), 9);
 }
 
-TEST(RecordCommand, YuyvIsStoredRawAndReadsBack) {
+// One emulated camera, /dev/video0 with the small formats, for the test's lifetime.
+struct OneCamera {
+  OneCamera() {
+    EmulatedDeviceOptions a;
+    a.formats = SmallFormats();
+    emulator.AddDevice(a);
+  }
   testing::TempDir dir;
   EmulatedV4l2 emulator;
-  EmulatedDeviceOptions a;
-  a.formats = SmallFormats();
-  emulator.AddDevice(a);
-  ScopedV4l2Syscalls installed(&emulator);
+  ScopedV4l2Syscalls installed{&emulator};
+};
+
+TEST(RecordCommand, YuyvIsStoredRawAndReadsBack) {
+  OneCamera cam;
+  const fs::path& dir = cam.dir.path();
   const fs::path take = dir / "take";
   RecordOptions o = Record(take, {"/dev/video0"}, 5);
   o.format = "yuyv";
@@ -337,18 +345,14 @@ TEST(RecordCommand, ClearErrorsForBadRequests) {
 }
 
 TEST(RecordCommand, SetsTheExposureTimeAndSaysSo) {
-  testing::TempDir dir;
-  EmulatedV4l2 emulator;
-  EmulatedDeviceOptions a;
-  a.formats = SmallFormats();
-  emulator.AddDevice(a);
-  ScopedV4l2Syscalls installed(&emulator);
+  OneCamera cam;
+  const fs::path& dir = cam.dir.path();
   RecordOptions o = Record(dir / "take", {"/dev/video0"}, 3);
   o.exposure_ms = 4;
   std::ostringstream out;
   ASSERT_EQ(RunRecord(o, out), 0) << out.str();
   EXPECT_THAT(out.str(), HasSubstr("exposure_time: 'Exposure Time, Absolute' 25.0 ms -> 4.0 ms"));
-  EXPECT_EQ(emulator.ControlValue("/dev/video0", V4L2_CID_EXPOSURE_ABSOLUTE), 40);
+  EXPECT_EQ(cam.emulator.ControlValue("/dev/video0", V4L2_CID_EXPOSURE_ABSOLUTE), 40);
   EXPECT_THAT(testing::ReadTextFile(dir / "take" / "take.txt"),
               HasSubstr("cam0.lock.exposure_time: 'Exposure Time, Absolute' 25.0 ms -> 4.0 ms"));
 }
