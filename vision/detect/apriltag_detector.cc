@@ -100,6 +100,28 @@ Eigen::Vector2d DiagonalCentre(const std::array<Eigen::Vector2d, 4>& c) {
 
 constexpr int kMinSearchSizePx = 16;  // smallest (decimated) image handed to libapriltag
 
+// AprilTagDetectorOptions::min_white_black_diff == 0: from the median absolute difference of
+// horizontally adjacent pixels on every 8th row (for Gaussian noise of sigma s it is 0.954 s).
+int NoiseWhiteBlackDiff(const GrayView& g) {
+  std::array<std::int64_t, 256> histogram{};
+  std::int64_t n = 0;
+  for (int y = 0; y < g.height; y += 8) {
+    const std::uint8_t* row = g.data + static_cast<std::size_t>(y) * g.stride;
+    for (int x = 0; x + 1 < g.width; ++x) ++histogram[static_cast<std::size_t>(std::abs(row[x + 1] - row[x]))];
+    n += std::max(0, g.width - 1);
+  }
+  std::int64_t below = 0;
+  int median = 0;
+  for (int k = 0; k < 256; ++k) {
+    below += histogram[static_cast<std::size_t>(k)];
+    if (2 * below >= n) {
+      median = k;
+      break;
+    }
+  }
+  return std::clamp(static_cast<int>(std::lround(8.4 * median)), 5, 40);
+}
+
 struct Rect {
   int x0, y0, x1, y1;  // [x0, x1) x [y0, y1)
   bool Overlaps(const Rect& o) const { return x0 < o.x1 && o.x0 < x1 && y0 < o.y1 && o.y0 < y1; }
@@ -138,6 +160,10 @@ std::string AprilTagDetectorOptions::Check() const {
   if (nthreads < 1 || nthreads > 64) return "nthreads must be in [1, 64]";
   if (max_hamming < 0 || max_hamming > 3) return "max_hamming must be in [0, 3]";
   if (bad(min_decision_margin) || min_decision_margin < 0) return "min_decision_margin must be >= 0";
+  if (bad(min_white_black_diff) || !(min_white_black_diff == 0 ||
+                                     (min_white_black_diff >= 1 && min_white_black_diff <= 255))) {
+    return "min_white_black_diff must be 0 (from the image's noise) or in [1, 255]";
+  }
   if (refinement != CornerRefinement::kNone && refinement != CornerRefinement::kEdges &&
       refinement != CornerRefinement::kCornerSubPix) {
     return "refinement: unknown value";
@@ -169,6 +195,14 @@ struct AprilTagDetector::Impl {
   DetectorHandle track;  // tracking windows, no decimation
   cv::Mat gray_storage;
   cv::Mat upsampled_storage;
+  int white_black_diff = 5;  // for the frame being searched (SetWhiteBlackDiff)
+
+  void SetWhiteBlackDiff(const GrayView& g, TagDetectionResult* result) {
+    white_black_diff = options.min_white_black_diff > 0
+                           ? static_cast<int>(std::lround(options.min_white_black_diff))
+                           : NoiseWhiteBlackDiff(g);
+    result->min_white_black_diff = white_black_diff;
+  }
 
   ~Impl() {
     // The detectors reference the families: remove them before they are destroyed.
@@ -214,6 +248,7 @@ struct AprilTagDetector::Impl {
       searched = upsampled_storage;
     }
     image_u8_t im{searched.cols, searched.rows, static_cast<int32_t>(searched.step[0]), searched.data};
+    td->qtp.min_white_black_diff = white_black_diff;
     const Detections dets(apriltag_detector_detect(td, &im));
     for (int i = 0; i < dets.size(); ++i) {
       const apriltag_detection_t* d = dets[i];
@@ -311,6 +346,7 @@ TagDetectionResult AprilTagDetector::Detect(const ImageView& image, const Camera
   const GrayView g = impl_->Gray(image);
   TagDetectionResult result;
   const auto t0 = Clock::now();
+  impl_->SetWhiteBlackDiff(g, &result);
   impl_->Run(impl_->full.td, g, Rect{0, 0, g.width, g.height}, &result.tags);
   result.detect_ms = MsSince(t0);
   result.num_regions = 1;
@@ -368,6 +404,7 @@ TagDetectionResult AprilTagDetector::Track(const ImageView& image,
     }
   }
   const auto t0 = Clock::now();
+  impl_->SetWhiteBlackDiff(g, &result);
   std::vector<TagDetection> found;
   for (std::size_t i = 0; i < rects.size(); ++i)
     impl_->Run(impl_->track.td, g, rects[i], &found, small[i] ? 2 : 1);

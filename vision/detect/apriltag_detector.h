@@ -65,6 +65,13 @@ struct AprilTagDetectorOptions {
   int nthreads = 1;                // 1..64
   int max_hamming = 1;             // bits corrected and accepted, 0..3 (libapriltag allows <= 3)
   double min_decision_margin = 0.0;  // detections below this are dropped
+  // libapriltag's qtp.min_white_black_diff: image tiles whose grey range is below this are not
+  // segmented into quads. 0 (default): from the frame's noise, 8.4 x the median absolute
+  // difference of horizontally adjacent pixels (about 8 sigma of Gaussian noise), clamped to
+  // [5, 40]: 5 (libapriltag's default) on clean images, about 34 at 4 DN of sensor noise, where
+  // the noise no longer becomes quads to fit (half the detection time or less, the same tags;
+  // docs/detection.md). A tag whose black-white contrast is below the value is not found.
+  double min_white_black_diff = 0.0;
   // Our refinement.
   CornerRefinement refinement = CornerRefinement::kEdges;
   EdgeRefineOptions edges;
@@ -101,6 +108,7 @@ struct TagDetectionResult {
   int num_regions = 0;        // Track: windows searched
   double detect_ms = 0.0;     // libapriltag
   double refine_ms = 0.0;     // our refinement
+  int min_white_black_diff = 0;  // the value libapriltag used (see the options)
 };
 
 // A predicted tag for tracking mode: its id (or -1 for any) and predicted corners (any order).

@@ -277,6 +277,41 @@ TEST(AprilTagDetectorTest, TrackingFindsTheSameTags) {
   EXPECT_EQ(det->Track(View(frame.image), {outside}).num_regions, 0);
 }
 
+// min_white_black_diff from the frame's noise (the default): libapriltag's 5 on a clean render,
+// far higher with webcam-like noise, and the same tags and corners as with 5 either way.
+// Measured (seed 42): 5 and 34; detect_benchmark BM_FullFrameNoise: 119 -> 10 ms a frame.
+TEST(AprilTagDetectorTest, SegmentationThresholdFollowsTheNoise) {
+  std::mt19937 rng(meshsteer::testing::TestSeed() + 60);
+  CameraRig rig;
+  rig.cameras = {testing::TestCameras()[0]};
+  const render::Scene scene = testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 0.5, 2.0, 45.0 * M_PI / 180);
+  render::RenderOptions noisy = CleanOptions();
+  noisy.effects.read_noise_std_dn = 2.0;
+  noisy.effects.shot_noise_dn = 0.3;
+  AprilTagDetectorOptions o;
+  o.quad_decimate = 1.0;
+  auto from_noise = AprilTagDetector::Create(o);
+  o.min_white_black_diff = 5;
+  auto fixed = AprilTagDetector::Create(o);
+  for (const render::RenderOptions& ro : {CleanOptions(), noisy}) {
+    const render::RenderedFrame frame = render::Renderer::Create(ro, rig)->Render(0, scene, 0);
+    const TagDetectionResult a = from_noise->Detect(View(frame.image));
+    const TagDetectionResult b = fixed->Detect(View(frame.image));
+    const bool is_noisy = ro.effects.read_noise_std_dn > 0;
+    std::printf("%s: min_white_black_diff %d, %zu tags (with 5: %zu)\n", is_noisy ? "noisy" : "clean",
+                a.min_white_black_diff, a.tags.size(), b.tags.size());
+    EXPECT_EQ(b.min_white_black_diff, 5);
+    if (is_noisy) EXPECT_GE(a.min_white_black_diff, 20);
+    else EXPECT_EQ(a.min_white_black_diff, 5);
+    ASSERT_GE(b.tags.size(), 8u);
+    ASSERT_EQ(a.tags.size(), b.tags.size());
+    for (std::size_t k = 0; k < a.tags.size(); ++k) {
+      EXPECT_EQ(a.tags[k].id, b.tags[k].id);
+      for (int c = 0; c < 4; ++c) EXPECT_LT((a.tags[k].corners_px[c] - b.tags[k].corners_px[c]).norm(), 0.02);
+    }
+  }
+}
+
 // Tracking windows of small tags are searched at twice the resolution: more tags decode, at the
 // same accuracy. Tags of 5 cm at 3-5.5 m (about 8-16 px), tilted up to 60 degrees, three
 // frames, the predictions 1.5 px off. Measured (seed 42): 13 of 45 visible tags found at 2x, 4 at
@@ -433,6 +468,14 @@ TEST(AprilTagDetectorTest, BadInputGivesClearErrors) {
   o = AprilTagDetectorOptions();
   o.nthreads = 0;
   EXPECT_NE(o.Check().find("nthreads"), std::string::npos);
+  o = AprilTagDetectorOptions();
+  o.min_white_black_diff = 0.5;
+  EXPECT_NE(o.Check().find("min_white_black_diff"), std::string::npos);
+  o.min_white_black_diff = 300;
+  EXPECT_NE(o.Check().find("min_white_black_diff"), std::string::npos);
+  o = AprilTagDetectorOptions();
+  o.track_upsample_below_px = -1;
+  EXPECT_NE(o.Check().find("track_upsample_below_px"), std::string::npos);
   o = AprilTagDetectorOptions();
   o.min_decision_margin = std::nan("");
   EXPECT_FALSE(o.Check().empty());

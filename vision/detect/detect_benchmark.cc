@@ -62,6 +62,48 @@ void BM_FullFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_FullFrame)->Args({2, 0})->Args({2, 1})->Args({2, 2})->Args({1, 1})->Args({1, 2})->Unit(benchmark::kMillisecond);
 
+// The same scene with webcam-like sensor noise (read 2 DN + shot 0.3 DN/e), full frame at full
+// resolution: libapriltag's min_white_black_diff fixed at its default 5 (arg 5) or from the
+// frame's noise (arg 0, our default).
+const Frame& NoisyTagFrame() {
+  static const Frame f = [] {
+    std::mt19937 rng(7);
+    CameraRig rig;
+    rig.cameras = {testing::TestCameras()[0]};
+    render::RenderOptions o;
+    o.tag_size_m = 0.05;
+    o.tag_border_m = 0.008;
+    o.effects.read_noise_std_dn = 2.0;
+    o.effects.shot_noise_dn = 0.3;
+    auto renderer = render::Renderer::Create(o, rig);
+    Frame out;
+    out.camera = rig.cameras[0].camera;
+    out.frame = renderer->Render(0, testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 0.5, 2.5, 0.8), 0);
+    return out;
+  }();
+  return f;
+}
+
+void BM_FullFrameNoise(benchmark::State& state) {
+  const Frame& f = NoisyTagFrame();
+  AprilTagDetectorOptions o;
+  o.quad_decimate = 1.0;
+  o.min_white_black_diff = static_cast<double>(state.range(0));
+  auto det = AprilTagDetector::Create(o);
+  std::size_t tags = 0;
+  int used = 0;
+  for (auto _ : state) {
+    const TagDetectionResult r = det->Detect(testing::View(f.frame.image));
+    tags = r.tags.size();
+    used = r.min_white_black_diff;
+    benchmark::DoNotOptimize(r.tags.data());
+  }
+  state.counters["tags"] = static_cast<double>(tags);
+  state.counters["white_black_diff"] = used;
+  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_FullFrameNoise)->Arg(5)->Arg(0)->Unit(benchmark::kMillisecond);
+
 void BM_Tracking(benchmark::State& state) {
   const Frame& f = TagFrame();
   AprilTagDetectorOptions o;
