@@ -212,7 +212,7 @@ struct LiveOptions {
   int full_search_interval = 3;      // budget of 3 cameras at 30 frames/s on 2 cores needs them)
   bool full_search_on_loss = false;  // also search whole frames when a tracked tag is lost
   bool stagger_full_searches = false;  // the cameras' full searches in turn
-  bool background_full_searches = true;  // full searches on worker threads, frames never wait
+  bool background_full_searches = false;  // full searches on worker threads, frames never wait
   double exposure_ms = 0.0;          // V4L2 cameras: the exposure time to set (0: leave it)
   double decimate = 1.0;
   std::string markers_out;           // also write the tracked markers (.c3d/.trc/.csv)

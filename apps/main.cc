@@ -473,8 +473,8 @@ int main(int argc, char** argv) {
                      live.background_full_searches,
                      "with --tracking-windows: full searches run on a worker thread per camera "
                      "and their new tags join the windows when done, so no frame waits for one "
-                     "(default; --blocking-full-searches: the frame waits, about 10 % more "
-                     "values, 2-3 x the p95 latency)");
+                     "(p95 latency a third of the blocking default's on an idle machine, about 10 % "
+                     "fewer values; on a loaded machine about half the values)");
   live_cmd->add_option("--decimate", live.decimate, "libapriltag quad decimation for full searches")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 8.0));

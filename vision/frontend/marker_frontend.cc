@@ -116,6 +116,7 @@ struct CameraState {
   std::map<int, Corners> last, before_last;
   int frames_since_full = 0;
   std::unique_ptr<BackgroundSearch> background;
+  int frames_since_background_start = 0;
 };
 
 }  // namespace
@@ -191,7 +192,17 @@ struct MarkerFrontEnd::Impl {
                             SpecTags(found) < static_cast<int>(s->last.size()));
       }
       r.background_search_started = search && s->background->Start(image);
-      s->frames_since_full = r.background_search_started ? 0 : s->frames_since_full + 1;
+      s->frames_since_background_start =
+          r.background_search_started ? 0 : s->frames_since_background_start + 1;
+      // Starved (a loaded machine): the running search began full_search_interval frames ago or
+      // more, so its tags would come stale; this frame is searched at once instead.
+      if (search && !r.background_search_started &&
+          s->frames_since_background_start >= options.full_search_interval) {
+        found = s->tags->Detect(image, &camera);
+        if (options.recover_lost_in_windows) RecoverLost(camera, image, *s, &found);
+        full = true;
+      }
+      s->frames_since_full = r.background_search_started || full ? 0 : s->frames_since_full + 1;
     } else {
       if (options.tracking_mode && !scheduled && s->last.empty()) {
         // Nothing to track: search the whole frame now, or (full_search_on_loss == false) wait

@@ -57,8 +57,11 @@ struct FrontEndOptions {
   // the tags the search found that the windows do not track yet enter the windows of the first
   // frame after it finished, a frame or two later than a blocking search would see them. A
   // camera's first frame is still searched whole at once; with nothing to track, or (with
-  // full_search_on_loss) a tag lost, a new search starts as soon as the worker is free. The
-  // results then depend on timing; WaitForBackgroundSearches() makes them repeatable.
+  // full_search_on_loss) a tag lost, a new search starts as soon as the worker is free. When
+  // the worker is starved (a loaded machine: its search began full_search_interval frames ago
+  // or more and has not finished), a search that is due runs at once in Detect(), as without
+  // this option. The results depend on timing; WaitForBackgroundSearches() makes them
+  // repeatable.
   bool background_full_search = false;
   // After a blocking full search (every frame without tracking_mode), the last frame's tags
   // that it missed are searched in windows around their predicted corners (small tags' at

@@ -229,8 +229,10 @@ TEST_F(MarkerFrontEndTest, BackgroundFullSearchesKeepEveryFrameToItsWindows) {
               static_cast<long long>(free_running.full_searches - 3), free_running.background_started,
               blocking.rms_mm, waited.rms_mm, free_running.rms_mm);
   EXPECT_EQ(blocking.max_full_per_frame, 3);
+  // Waited for, no frame searches whole; free-running, the loop outruns the workers (a starved
+  // worker: a due search then runs at once), so frames may.
+  EXPECT_EQ(waited.max_full_per_frame, 0);
   for (const Accuracy* a : {&waited, &free_running}) {
-    EXPECT_EQ(a->max_full_per_frame, 0);
     EXPECT_EQ(a->wrong, 0);
     EXPECT_LT(a->rms_mm, 3.0);
     EXPECT_GT(a->tracked, 0);
