@@ -20,27 +20,34 @@ struct Frame {
   Camera camera;
 };
 
+// The 15-tag scene, rendered clean or with webcam-like sensor noise (read 2 DN + shot 0.3 DN/e).
+Frame RenderTagFrame(bool noisy) {
+  std::mt19937 rng(7);
+  CameraRig rig;
+  rig.cameras = {testing::TestCameras()[0]};
+  render::RenderOptions o;
+  o.tag_size_m = 0.05;
+  o.tag_border_m = 0.008;
+  if (noisy) {
+    o.effects.read_noise_std_dn = 2.0;
+    o.effects.shot_noise_dn = 0.3;
+  }
+  auto renderer = render::Renderer::Create(o, rig);
+  Frame out;
+  out.camera = rig.cameras[0].camera;
+  out.frame = renderer->Render(0, testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 0.5, 2.5, 0.8), 0);
+  for (const auto& [id, t] : testing::TagTruths(out.frame.truth)) {
+    if (!t.visible) continue;
+    TagPrediction p;
+    p.id = id;
+    for (int c = 0; c < 4; ++c) p.corners_px[static_cast<std::size_t>(c)] = t.corners[c] + Eigen::Vector2d(2, -2);
+    out.predictions.push_back(p);
+  }
+  return out;
+}
+
 const Frame& TagFrame() {
-  static const Frame f = [] {
-    std::mt19937 rng(7);
-    CameraRig rig;
-    rig.cameras = {testing::TestCameras()[0]};
-    render::RenderOptions o;
-    o.tag_size_m = 0.05;
-    o.tag_border_m = 0.008;
-    auto renderer = render::Renderer::Create(o, rig);
-    Frame out;
-    out.camera = rig.cameras[0].camera;
-    out.frame = renderer->Render(0, testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 0.5, 2.5, 0.8), 0);
-    for (const auto& [id, t] : testing::TagTruths(out.frame.truth)) {
-      if (!t.visible) continue;
-      TagPrediction p;
-      p.id = id;
-      for (int c = 0; c < 4; ++c) p.corners_px[static_cast<std::size_t>(c)] = t.corners[c] + Eigen::Vector2d(2, -2);
-      out.predictions.push_back(p);
-    }
-    return out;
-  }();
+  static const Frame f = RenderTagFrame(false);
   return f;
 }
 
@@ -62,25 +69,11 @@ void BM_FullFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_FullFrame)->Args({2, 0})->Args({2, 1})->Args({2, 2})->Args({1, 1})->Args({1, 2})->Unit(benchmark::kMillisecond);
 
-// The same scene with webcam-like sensor noise (read 2 DN + shot 0.3 DN/e), full frame at full
-// resolution: libapriltag's min_white_black_diff fixed at its default 5 (arg 5) or from the
-// frame's noise (arg 0, our default).
+// The same scene with sensor noise, full frame at full resolution: libapriltag's
+// min_white_black_diff fixed at its default 5 (arg 5) or from the frame's noise (arg 0, our
+// default).
 const Frame& NoisyTagFrame() {
-  static const Frame f = [] {
-    std::mt19937 rng(7);
-    CameraRig rig;
-    rig.cameras = {testing::TestCameras()[0]};
-    render::RenderOptions o;
-    o.tag_size_m = 0.05;
-    o.tag_border_m = 0.008;
-    o.effects.read_noise_std_dn = 2.0;
-    o.effects.shot_noise_dn = 0.3;
-    auto renderer = render::Renderer::Create(o, rig);
-    Frame out;
-    out.camera = rig.cameras[0].camera;
-    out.frame = renderer->Render(0, testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 0.5, 2.5, 0.8), 0);
-    return out;
-  }();
+  static const Frame f = RenderTagFrame(true);
   return f;
 }
 
