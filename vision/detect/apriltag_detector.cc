@@ -342,12 +342,32 @@ std::unique_ptr<AprilTagDetector> AprilTagDetector::Create(const AprilTagDetecto
 
 const AprilTagDetectorOptions& AprilTagDetector::options() const { return impl_->options; }
 
+ImageView AprilTagDetector::Grey(const ImageView& image) {
+  const GrayView g = impl_->Gray(image);
+  return ImageView{g.width, g.height, 1, g.stride, g.data};
+}
+
 TagDetectionResult AprilTagDetector::Detect(const ImageView& image, const Camera* camera) {
+  return DetectRows(image, 0, image.height, camera);
+}
+
+TagDetectionResult AprilTagDetector::DetectRows(const ImageView& image, int row_begin, int row_end,
+                                                const Camera* camera,
+                                                const std::vector<int>& skip_ids) {
   const GrayView g = impl_->Gray(image);
   TagDetectionResult result;
   const auto t0 = Clock::now();
   impl_->SetWhiteBlackDiff(g, &result);
-  impl_->Run(impl_->full.td, g, Rect{0, 0, g.width, g.height}, &result.tags);
+  const Rect rows{0, std::clamp(row_begin, 0, g.height), g.width, std::clamp(row_end, 0, g.height)};
+  if (rows.y1 > rows.y0) impl_->Run(impl_->full.td, g, rows, &result.tags);
+  if (!skip_ids.empty()) {
+    result.tags.erase(std::remove_if(result.tags.begin(), result.tags.end(),
+                                     [&](const TagDetection& t) {
+                                       return std::find(skip_ids.begin(), skip_ids.end(), t.id) !=
+                                              skip_ids.end();
+                                     }),
+                      result.tags.end());
+  }
   result.detect_ms = MsSince(t0);
   result.num_regions = 1;
   impl_->Refine(g, camera, &result);

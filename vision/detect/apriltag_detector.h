@@ -127,10 +127,24 @@ class AprilTagDetector {
 
   const AprilTagDetectorOptions& options() const;
 
+  // The grey image the detector searches: `image` itself when it is grey, else its conversion,
+  // held by the detector until the next call given a colour image. Passing it to several
+  // searches of one frame (windows, then a band) converts the frame once. InputError as Detect.
+  ImageView Grey(const ImageView& image);
+
   // All tags in a frame (grey, BGR or BGRA). camera: optional intrinsics of the image, used by
   // kEdges to fit the sides in undistorted coordinates. InputError for an empty or unusable
   // image. Tags are sorted by id, then by centre (x, y).
   TagDetectionResult Detect(const ImageView& image, const Camera* camera = nullptr);
+
+  // The same search restricted to the rows [row_begin, row_end) of the frame (clipped to it), at
+  // the options' decimation: one slice of a full search spread over several frames
+  // (frontend::FrontEndOptions::full_search_slices). Only tags lying wholly inside the band are
+  // found. Tags whose id is in `skip_ids` (already found, e.g. by tracking windows) are dropped
+  // before refinement. The corners are refined on the whole frame.
+  TagDetectionResult DetectRows(const ImageView& image, int row_begin, int row_end,
+                                const Camera* camera = nullptr,
+                                const std::vector<int>& skip_ids = {});
 
   // Tracking mode: searches only windows around the predicted tags, at full resolution
   // (overlapping windows are merged). A tag found in several windows is reported once.

@@ -277,6 +277,120 @@ TEST(AprilTagDetectorTest, TrackingFindsTheSameTags) {
   EXPECT_EQ(det->Track(View(frame.image), {outside}).num_regions, 0);
 }
 
+// DetectRows (the slices of live's sliced full searches): a band finds exactly the tags lying
+// wholly inside it, and bands that overlap by more than the tallest tag find, together, every
+// tag of the whole-frame search, with the same corners (refined on the whole frame).
+TEST(AprilTagDetectorTest, BandsOfRowsFindTheWholeFramesTags) {
+  std::mt19937 rng(meshsteer::testing::TestSeed() + 45);
+  CameraRig rig;
+  rig.cameras = {testing::TestCameras()[0]};
+  auto renderer = render::Renderer::Create(CleanOptions(), rig);
+  const render::Scene scene = testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 0.5, 2.0, 45.0 * M_PI / 180);
+  const render::RenderedFrame frame = renderer->Render(0, scene, 0);
+  const Camera& camera = rig.cameras[0].camera;
+  AprilTagDetectorOptions options;
+  options.quad_decimate = 1.0;
+  auto det = AprilTagDetector::Create(options);
+  const TagDetectionResult whole = det->Detect(View(frame.image), &camera);
+  ASSERT_GE(whole.tags.size(), 8u);
+  double tallest = 0.0;
+  for (const TagDetection& t : whole.tags) {
+    double lo = 1e9, hi = -1e9;
+    for (const auto& c : t.corners_px) {
+      lo = std::min(lo, c.y());
+      hi = std::max(hi, c.y());
+    }
+    tallest = std::max(tallest, hi - lo);
+  }
+  const int height = frame.image.height, overlap = static_cast<int>(std::ceil(tallest)) + 8;
+  std::map<int, const TagDetection*> in_bands;
+  std::vector<TagDetectionResult> bands;
+  int cut = 0;  // tags that some band cuts: none of them may come from that band
+  for (int k = 0; k < 3; ++k) {
+    const int begin = k * height / 3 - overlap / 2, end = (k + 1) * height / 3 + overlap / 2;
+    bands.push_back(det->DetectRows(View(frame.image), begin, end, &camera));
+    for (const TagDetection& w : whole.tags) {
+      double lo = 1e9, hi = -1e9;
+      for (const auto& c : w.corners_px) {
+        lo = std::min(lo, c.y());
+        hi = std::max(hi, c.y());
+      }
+      const bool inside = lo >= begin + 1 && hi <= end - 2;
+      const bool outside = hi < begin || lo >= end;
+      bool found = false;
+      for (const TagDetection& t : bands.back().tags) found = found || t.id == w.id;
+      if (inside) {
+        EXPECT_TRUE(found) << "tag " << w.id << " inside rows " << begin << ".." << end;
+      }
+      if (!inside && !outside) {
+        ++cut;
+        EXPECT_FALSE(found) << "tag " << w.id << " cut by rows " << begin << ".." << end;
+      }
+      if (outside) {
+        EXPECT_FALSE(found) << "tag " << w.id << " outside rows " << begin << ".." << end;
+      }
+    }
+  }
+  for (const TagDetectionResult& b : bands)
+    for (const TagDetection& t : b.tags) in_bands.emplace(t.id, &t);
+  double worst = 0.0, worst_unrefined = 0.0;
+  for (const TagDetection& w : whole.tags) {
+    const auto it = in_bands.find(w.id);
+    ASSERT_NE(it, in_bands.end()) << "tag " << w.id << " in no band";
+    // libapriltag's own corners move a little with the band (its threshold tiles start at the
+    // band's first row); the refinement on the whole frame brings them together again.
+    const bool refined = it->second->refined && w.refined;
+    for (int c = 0; c < 4; ++c) {
+      const double e = (it->second->corners_px[c] - w.corners_px[c]).norm();
+      (refined ? worst : worst_unrefined) = std::max(refined ? worst : worst_unrefined, e);
+    }
+  }
+  std::printf("bands of rows: %zu tags in the whole frame, all found in 3 bands overlapping by %d "
+              "px; %d tags cut by a band edge; corners at most %.4f px from the whole frame's (tags whose "
+              "refinement failed: %.4f px)\n",
+              whole.tags.size(), overlap, cut, worst, worst_unrefined);
+  EXPECT_GT(cut, 0);  // the bands' edges do cut tags: the check above means something
+  EXPECT_LT(worst, 0.02);
+  EXPECT_LT(worst_unrefined, 0.5);
+  // Known ids are dropped; rows outside the frame or an empty band search nothing.
+  std::vector<int> all;
+  for (const TagDetection& t : whole.tags) all.push_back(t.id);
+  EXPECT_TRUE(det->DetectRows(View(frame.image), 0, height, &camera, all).tags.empty());
+  EXPECT_EQ(det->DetectRows(View(frame.image), 0, height, &camera).tags.size(), whole.tags.size());
+  EXPECT_TRUE(det->DetectRows(View(frame.image), -100, 5, &camera).tags.empty());
+  EXPECT_TRUE(det->DetectRows(View(frame.image), 300, 300, &camera).tags.empty());
+  EXPECT_TRUE(det->DetectRows(View(frame.image), height, height + 50, &camera).tags.empty());
+}
+
+// Grey(): a colour frame converted once (the front end's windows and band share it), a grey one
+// passed through; searching the grey view finds what searching the colour frame finds.
+TEST(AprilTagDetectorTest, GreyViewIsTheSearchedImage) {
+  std::mt19937 rng(meshsteer::testing::TestSeed() + 46);
+  CameraRig rig;
+  rig.cameras = {testing::TestCameras()[0]};
+  auto renderer = render::Renderer::Create(CleanOptions(), rig);
+  const render::RenderedFrame frame =
+      renderer->Render(0, testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 0.5, 2.0, 0.5), 0);
+  auto det = AprilTagDetector::Create(AprilTagDetectorOptions());
+  const ImageView colour = View(frame.image);
+  ASSERT_EQ(colour.channels, 3);
+  const ImageView grey = det->Grey(colour);
+  EXPECT_EQ(grey.channels, 1);
+  EXPECT_EQ(grey.width, colour.width);
+  EXPECT_EQ(grey.height, colour.height);
+  const ImageView again = det->Grey(grey);
+  EXPECT_EQ(again.data, grey.data);  // a grey image is not copied
+  const TagDetectionResult a = det->Detect(colour), b = det->Detect(grey);
+  ASSERT_EQ(a.tags.size(), b.tags.size());
+  ASSERT_FALSE(a.tags.empty());
+  for (std::size_t i = 0; i < a.tags.size(); ++i) {
+    EXPECT_EQ(a.tags[i].id, b.tags[i].id);
+    EXPECT_EQ(a.tags[i].corners_px[0], b.tags[i].corners_px[0]);
+  }
+  std::vector<std::uint8_t> two(64 * 64 * 2, 0);
+  EXPECT_THROW(det->Grey(ImageView{64, 64, 2, 128, two.data()}), InputError);
+}
+
 // min_white_black_diff from the frame's noise (the default): libapriltag's 5 on a clean render,
 // far higher with webcam-like noise, and the same tags and corners as with 5 either way.
 // Measured (seed 42): 5 and 34; detect_benchmark BM_FullFrameNoise: 119 -> 10 ms a frame.
