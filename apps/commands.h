@@ -213,6 +213,8 @@ struct LiveOptions {
   bool full_search_on_loss = false;  // also search whole frames when a tracked tag is lost
   bool stagger_full_searches = false;  // the cameras' full searches in turn
   bool background_full_searches = false;  // full searches on worker threads, frames never wait
+  int full_search_slices = 0;        // a full search spread over this many frames, a band each
+                                     // (0: 3 with blocking full searches in tracking mode)
   double exposure_ms = 0.0;          // V4L2 cameras: the exposure time to set (0: leave it)
   double decimate = 1.0;
   std::string markers_out;           // also write the tracked markers (.c3d/.trc/.csv)

@@ -301,6 +301,12 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
   if (options.rig.empty()) ThrowInputError("", "", "live needs --rig RIG.yaml");
   if (options.markers.empty()) ThrowInputError("", "", "live needs --markers SPEC.yaml");
   if (options.model.empty()) ThrowInputError("", "", "live needs --model MODEL.msm");
+  if (options.full_search_slices > 1 && (!options.tracking_mode || options.background_full_searches))
+    ThrowInputError("", "--full-search-slices",
+                    options.tracking_mode
+                        ? "slices the blocking full searches; --background-full-searches has none"
+                        : "slices the full searches between tracking windows; --no-tracking-windows "
+                          "searches every frame whole");
   if (options.cameras.size() < 2)
     ThrowInputError("", "--camera",
                     "live needs at least 2 cameras (--camera /dev/video0 --camera /dev/video2 "
@@ -370,6 +376,10 @@ int RunLive(const LiveOptions& options, std::ostream& out) {
   fe_options.full_search_on_loss = options.full_search_on_loss;
   fe_options.stagger_full_searches = options.stagger_full_searches;
   fe_options.background_full_search = options.background_full_searches;
+  fe_options.full_search_slices =
+      options.full_search_slices > 0
+          ? options.full_search_slices
+          : (options.tracking_mode && !options.background_full_searches ? 3 : 1);
   frontend::MarkerFrontEnd fe(
       rig, spec,
       spec.spheres() ? ReferenceLayout(options.reference.empty() ? options.model : options.reference,

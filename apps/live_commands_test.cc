@@ -222,6 +222,14 @@ TEST_F(LiveCommandTest, MistakesGetClearMessages) {
                        " --no-view");
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.err.find("the rig has 3 cameras"), std::string::npos) << r.err;
+  // Sliced full searches with searches that are not blocking, or without tracking windows.
+  r = Meshsteer(d, Live() + " --no-view --full-search-slices 3 --background-full-searches");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("--full-search-slices"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--background-full-searches"), std::string::npos) << r.err;
+  r = Meshsteer(d, Live() + " --no-view --full-search-slices 2 --no-tracking-windows");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.err.find("--no-tracking-windows"), std::string::npos) << r.err;
 }
 
 }  // namespace

@@ -475,6 +475,12 @@ int main(int argc, char** argv) {
                      "and their new tags join the windows when done, so no frame waits for one "
                      "(p95 latency a third of the blocking default's on an idle machine, about 10 % "
                      "fewer values; on a loaded machine about half the values)");
+  live_cmd->add_option("--full-search-slices", live.full_search_slices,
+                       "with --tracking-windows and blocking full searches: spread each full "
+                       "search over N frames, one horizontal band of the frame each, so that a "
+                       "frame waits for a band, not a whole frame (0: 3; 1: whole frames)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 16));
   live_cmd->add_option("--decimate", live.decimate, "libapriltag quad decimation for full searches")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 8.0));

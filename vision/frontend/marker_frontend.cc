@@ -4,7 +4,9 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstring>
 #include <map>
@@ -22,6 +24,12 @@ std::string FrontEndOptions::Check() const {
   if (!(decimate >= 1.0)) return "decimate must be >= 1";
   if (max_hamming < 0 || max_hamming > 3) return "max_hamming must be 0..3";
   if (full_search_interval < 1) return "full_search_interval must be >= 1";
+  if (full_search_slices < 1 || full_search_slices > 16) return "full_search_slices must be 1..16";
+  if (slice_overlap_px < 0 || slice_overlap_px > 4096) return "slice_overlap_px must be 0..4096";
+  if (full_search_slices > 1 && !tracking_mode)
+    return "full_search_slices > 1 needs tracking_mode (without it every frame is searched whole)";
+  if (full_search_slices > 1 && background_full_search)
+    return "full_search_slices > 1 and background_full_search exclude each other";
   return triangulation.Check();
 }
 
@@ -117,6 +125,7 @@ struct CameraState {
   int frames_since_full = 0;
   std::unique_ptr<BackgroundSearch> background;
   int frames_since_background_start = 0;
+  int next_slice = -1;  // sliced full searches: the band this frame searches (-1: no sweep)
 };
 
 }  // namespace
@@ -166,8 +175,59 @@ struct MarkerFrontEnd::Impl {
     }
   }
 
-  void DetectTags(int c, const ImageView& image, CameraState* s) {
+  // Sliced full searches: camera frame's band `slice` of the current sweep, rows [begin, end).
+  std::pair<int, int> SliceRows(const CameraState& s, int height, int slice) const {
+    double tallest = 0.0;
+    for (const auto& [id, corners] : s.last) {
+      double lo = corners[0].y(), hi = lo;
+      for (const Eigen::Vector2d& p : corners) {
+        lo = std::min(lo, p.y());
+        hi = std::max(hi, p.y());
+      }
+      tallest = std::max(tallest, hi - lo);
+    }
+    const int overlap =
+        std::max(options.slice_overlap_px, static_cast<int>(std::ceil(1.25 * tallest)));
+    const int n = options.full_search_slices;
+    const int begin = (slice * height) / n - overlap / 2;
+    const int end = ((slice + 1) * height) / n + (overlap + 1) / 2;
+    return {std::max(0, begin), std::min(height, end)};
+  }
+
+  // Tracking mode, sliced full searches: the windows, plus this frame's band of a sweep.
+  detect::TagDetectionResult DetectSliced(const Camera& camera, const ImageView& image,
+                                          bool scheduled, CameraState* s) {
+    CameraFrameResult& r = s->result;
+    detect::TagDetectionResult found;
+    bool lost = s->last.empty();
+    if (!s->last.empty()) {
+      found = s->tags->Track(image, Predictions(*s), &camera);
+      lost = SpecTags(found) < static_cast<int>(s->last.size());
+    }
+    if (s->next_slice < 0 && (scheduled || (options.full_search_on_loss && lost))) {
+      s->next_slice = 0;
+      s->frames_since_full = 0;
+    } else {
+      ++s->frames_since_full;
+    }
+    if (s->next_slice >= 0) {
+      const auto [begin, end] = SliceRows(*s, image.height, s->next_slice);
+      std::vector<int> known;
+      for (const detect::TagDetection& t : found.tags) known.push_back(t.id);
+      for (detect::TagDetection& t : s->tags->DetectRows(image, begin, end, &camera, known).tags)
+        found.tags.push_back(std::move(t));
+      r.search_slice = s->next_slice;
+      if (++s->next_slice == options.full_search_slices) {
+        s->next_slice = -1;
+        ++s->counts.full_searches;
+      }
+    }
+    return found;
+  }
+
+  void DetectTags(int c, const ImageView& frame, CameraState* s) {
     const Camera& camera = rig.cameras[c].camera;
+    const ImageView image = s->tags->Grey(frame);  // converted once for all of its searches
     CameraFrameResult& r = s->result;
     detect::TagDetectionResult found;
     bool full = true;
@@ -203,6 +263,9 @@ struct MarkerFrontEnd::Impl {
         full = true;
       }
       s->frames_since_full = r.background_search_started || full ? 0 : s->frames_since_full + 1;
+    } else if (options.full_search_slices > 1 && !first) {
+      found = DetectSliced(camera, image, scheduled, s);
+      full = false;
     } else {
       if (options.tracking_mode && !scheduled && s->last.empty()) {
         // Nothing to track: search the whole frame now, or (full_search_on_loss == false) wait

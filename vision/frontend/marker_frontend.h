@@ -63,6 +63,18 @@ struct FrontEndOptions {
   // this option. The results depend on timing; WaitForBackgroundSearches() makes them
   // repeatable.
   bool background_full_search = false;
+  // Tracking mode with blocking searches: a full search is spread over `full_search_slices`
+  // consecutive frames (a sweep), each of which searches, besides the windows, one horizontal
+  // band of the frame: 1/slices of its rows plus an overlap with the next band of
+  // slice_overlap_px, or 1.25 x the tallest tag the camera tracked in the last frame if that is
+  // more (a tag lies wholly inside some band if it is no taller than the overlap). A frame then
+  // costs a slice instead of a whole frame (live's latency), and a tag a slice finds is used in
+  // its own frame; the price is a tag turning into view being seen up to slices - 1 frames
+  // later, plus the overlap's rows searched twice. A sweep starts whenever a full search would
+  // (on schedule, or with full_search_on_loss on a loss or nothing to track) and none is running;
+  // a camera's first frame is still searched whole. 1 = whole frames, as before.
+  int full_search_slices = 1;
+  int slice_overlap_px = 48;
   // After a blocking full search (every frame without tracking_mode), the last frame's tags
   // that it missed are searched in windows around their predicted corners (small tags' at
   // twice the resolution, detect::AprilTagDetectorOptions::track_upsample_below_px): a tag that
@@ -79,6 +91,7 @@ struct CameraFrameResult {
   // Tags: the corners of each observation (same order as observations); empty for colour blobs.
   std::vector<std::array<Eigen::Vector2d, 4>> tag_corners;
   bool full_search = true;         // tags: the whole frame was searched (not tracking windows)
+  int search_slice = -1;           // tags: the band of a sliced full search searched (-1: none)
   bool background_search_started = false;  // tags: a background full search of this frame began
   int background_tags_added = 0;   // tags: windows opened from a finished background search
   double detect_ms = 0.0;
@@ -90,7 +103,8 @@ struct CameraCounts {
   std::int64_t detections = 0;    // detections of spec markers (tags or blobs)
   std::int64_t foreign_tags = 0;  // tags whose id the spec does not name
   std::int64_t full_searches = 0; // tags: frames searched whole (the rest: tracking windows),
-                                  // background searches counted when they finish
+                                  // background searches counted when they finish, sliced ones
+                                  // when their last band is searched
   double detect_ms = 0.0;         // total
 };
 

@@ -52,6 +52,7 @@ class MarkerFrontEndTest : public ::testing::Test {
     int max_full_per_frame = 0;  // most cameras searching whole in one frame (after the first)
     int background_started = 0;  // background full searches started
     int background_tags = 0;     // windows opened from their results
+    int slices = 0;              // camera frames that searched a band of a sliced full search
   };
 
   // wait_for_background: each frame's background searches finish before the next frame.
@@ -81,6 +82,7 @@ class MarkerFrontEndTest : public ::testing::Test {
         full_now += fe.last(c).full_search ? 1 : 0;
         a.background_started += fe.last(c).background_search_started ? 1 : 0;
         a.background_tags += fe.last(c).background_tags_added;
+        a.slices += fe.last(c).search_slice >= 0 ? 1 : 0;
       }
       if (f > 0) a.max_full_per_frame = std::max(a.max_full_per_frame, full_now);
       const reconstruct::FrameTriangulation t = fe.Reconstruct(1.0 / 30);
@@ -150,9 +152,9 @@ TEST_F(MarkerFrontEndTest, TrackingWindowsAreAsAccurateButMissCardsTurningIntoVi
 // Live's bounded-cost windows: without full_search_on_loss the whole frame is searched only on
 // schedule (exactly every third frame per camera here), and staggered schedules spread those
 // searches over the cameras (one camera a frame). Measured (24 frames, 3 cameras): full
-// searches on loss 52 values in 32 of 72 frames searched whole; on schedule only 49 values in
-// 24; staggered 42 in 24 (a card turning into view is seen by a second camera only at that
-// camera's next full search); RMS 0.46-0.57 mm, none wrong.
+// searches on loss 54 values in 30 of 72 frames searched whole; on schedule only 52 values in
+// 24; staggered 45 in 24 (a card turning into view is seen by a second camera only at that
+// camera's next full search); RMS 0.49-0.55 mm, none wrong.
 TEST_F(MarkerFrontEndTest, WindowsOnScheduleBoundTheCostOfAFrame) {
   FrontEndOptions o;
   o.tracking_mode = true;
@@ -202,13 +204,14 @@ TEST_F(MarkerFrontEndTest, FullSearchesKeepTheirLostTagsInWindows) {
   EXPECT_EQ(with.full_searches, with.frames);
 }
 
-// Background full searches (live's default): no frame after the first waits for a full search;
-// a search's new tags enter the windows one frame later than a blocking search would find them.
-// With every search finished before the next frame the run is repeatable: the same schedule
-// (frames 0, 3, ..., 21: 24 searches). Measured (24 frames, 3 cameras): blocking 49 values,
-// background waited for 42 (cards turning into view are seen a frame later), free-running 34
-// (here the three workers share a core with the loop that feeds them frames as fast as it can;
-// in live the frames come at the camera's rate); RMS 0.42-0.52 mm, none wrong.
+// Background full searches (live --background-full-searches): no frame after the first waits
+// for a full search; a search's new tags enter the windows one frame later than a blocking
+// search would find them. With every search finished before the next frame the run is
+// repeatable: the same schedule (frames 0, 3, ..., 21: 24 searches). Measured (24 frames, 3
+// cameras): blocking 52 values, background waited for 45 (cards turning into view are seen a
+// frame later), free-running 34-36 (timing-dependent: here the three workers share a core
+// with the loop that feeds them frames as fast as it can; in live the frames come at the
+// camera's rate); RMS 0.49-0.54 mm, none wrong.
 TEST_F(MarkerFrontEndTest, BackgroundFullSearchesKeepEveryFrameToItsWindows) {
   FrontEndOptions o;
   o.tracking_mode = true;
@@ -244,6 +247,43 @@ TEST_F(MarkerFrontEndTest, BackgroundFullSearchesKeepEveryFrameToItsWindows) {
   EXPECT_GT(waited.background_tags, 0);
   EXPECT_GE(waited.tracked, 0.8 * blocking.tracked);
   EXPECT_LT(waited.rms_mm, blocking.rms_mm * 1.1 + 0.05);
+}
+
+// Sliced full searches (live's default): with 3 slices and a full search every 3 frames, every
+// frame after the first two searches one band besides the windows, no frame searches whole,
+// and a sweep ends where a scheduled full search would have been (the same 24 searches). The
+// tags a band finds are used in its own frame, unlike background searches. Measured (24
+// frames, 3 cameras): blocking 52 values, sliced 54, sliced with sweeps on loss too 52; RMS
+// 0.52-0.55 mm, none wrong.
+TEST_F(MarkerFrontEndTest, SlicedFullSearchesSpreadTheCostOverFrames) {
+  FrontEndOptions o;
+  o.tracking_mode = true;
+  o.full_search_interval = 3;
+  o.full_search_on_loss = false;
+  const Accuracy blocking = Track(o);
+  o.full_search_slices = 3;
+  const Accuracy sliced = Track(o);
+  o.full_search_on_loss = true;
+  const Accuracy sliced_on_loss = Track(o);
+  std::printf("blocking full searches: %d values, %lld searches; sliced in 3: %d values, %lld "
+              "sweeps, at most %d cameras a frame searched whole, %d camera frames with a band; "
+              "sliced, sweeps also on loss: %d values, %lld sweeps; RMS %.2f / %.2f / %.2f mm\n",
+              blocking.tracked, static_cast<long long>(blocking.full_searches), sliced.tracked,
+              static_cast<long long>(sliced.full_searches), sliced.max_full_per_frame,
+              sliced.slices, sliced_on_loss.tracked,
+              static_cast<long long>(sliced_on_loss.full_searches), blocking.rms_mm,
+              sliced.rms_mm, sliced_on_loss.rms_mm);
+  EXPECT_EQ(blocking.max_full_per_frame, 3);
+  EXPECT_EQ(sliced.max_full_per_frame, 0);
+  // Frames 3..23 of each camera search a band (7 sweeps of 3), frames 1 and 2 none.
+  EXPECT_EQ(sliced.slices, 3 * 21);
+  EXPECT_EQ(sliced.full_searches, 24);
+  EXPECT_GE(sliced_on_loss.full_searches, sliced.full_searches);
+  for (const Accuracy* a : {&sliced, &sliced_on_loss}) {
+    EXPECT_EQ(a->wrong, 0);
+    EXPECT_LT(a->rms_mm, blocking.rms_mm * 1.1 + 0.05);
+    EXPECT_GE(a->tracked, 0.9 * blocking.tracked);
+  }
 }
 
 TEST_F(MarkerFrontEndTest, AFrameOfTheWrongSizeIsRefusedAndASkippedCameraGivesNoView) {
@@ -282,6 +322,19 @@ TEST(FrontEndOptions, BadValuesAreNamed) {
   o = FrontEndOptions();
   o.full_search_interval = 0;
   EXPECT_NE(o.Check().find("full_search_interval"), std::string::npos);
+  o = FrontEndOptions();
+  o.full_search_slices = 3;  // without tracking_mode
+  EXPECT_NE(o.Check().find("full_search_slices"), std::string::npos);
+  o.tracking_mode = true;
+  EXPECT_EQ(o.Check(), "");
+  o.background_full_search = true;
+  EXPECT_NE(o.Check().find("background_full_search"), std::string::npos);
+  o.background_full_search = false;
+  o.full_search_slices = 0;
+  EXPECT_NE(o.Check().find("full_search_slices"), std::string::npos);
+  o.full_search_slices = 3;
+  o.slice_overlap_px = -1;
+  EXPECT_NE(o.Check().find("slice_overlap_px"), std::string::npos);
 }
 
 }  // namespace
