@@ -13,7 +13,7 @@ meshsteer_add_library(meshsteer_detect
 # the library itself never links the synthetic world).
 meshsteer_add_test(detect_apriltag_detector_test SRCS apriltag_detector_test.cc
                    DEPS meshsteer_detect meshsteer_render opencv_core opencv_imgcodecs
-                        opencv_imgproc)
+                        opencv_imgproc apriltag::apriltag-utils)
 meshsteer_add_test(detect_colour_marker_detector_test SRCS colour_marker_detector_test.cc
                    DEPS meshsteer_detect meshsteer_render)
 meshsteer_add_benchmark(detect_benchmark SRCS detect_benchmark.cc

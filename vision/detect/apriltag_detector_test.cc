@@ -17,6 +17,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <apriltag/common/pjpeg.h>
+
 #include "core/error.h"
 #include "tests/testing/testing.h"
 #include "vision/detect/detect_test_scenes.h"
@@ -490,9 +492,32 @@ std::vector<Expected> ReadExpected(const std::filesystem::path& path) {
   return out;
 }
 
-// Matches each expected tag to the detection of its id with the nearest centre.
+// A JPEG decoded by libapriltag's own decoder (pjpeg, apriltag-utils), as upstream's test that
+// wrote the expected files decodes it: OpenCV's libjpeg-turbo rounds differently.
+struct PjpegImage {
+  pjpeg_t* jpeg = nullptr;
+  image_u8_t* grey = nullptr;
+  explicit PjpegImage(const std::filesystem::path& path) {
+    int error = 0;
+    jpeg = pjpeg_create_from_file(path.string().c_str(), 0, &error);
+    if (jpeg) grey = pjpeg_to_u8_baseline(jpeg);
+  }
+  ~PjpegImage() {
+    if (grey) image_u8_destroy(grey);
+    if (jpeg) pjpeg_destroy(jpeg);
+  }
+  PjpegImage(const PjpegImage&) = delete;
+  PjpegImage& operator=(const PjpegImage&) = delete;
+  ImageView view() const {
+    return ImageView{grey->width, grey->height, 1, static_cast<std::size_t>(grey->stride), grey->buf};
+  }
+};
+
+// Matches each expected tag to the detection of its id with the nearest centre; `within`
+// counts the tags whose four corners all lie within 0.1 px of the expected ones.
 void CompareExpected(const std::vector<Expected>& expected, const TagDetectionResult& result,
-                     ::meshsteer::testing::PixelErrorStats* stats, int* matched) {
+                     ::meshsteer::testing::PixelErrorStats* stats, int* matched,
+                     int* within = nullptr) {
   for (const Expected& e : expected) {
     const Eigen::Vector2d centre = 0.25 * (e.corners[0] + e.corners[1] + e.corners[2] + e.corners[3]) -
                                    Eigen::Vector2d(0.5, 0.5);
@@ -503,9 +528,13 @@ void CompareExpected(const std::vector<Expected>& expected, const TagDetectionRe
     }
     if (!best || (best->centre_px - centre).norm() > 3.0) continue;
     ++*matched;
+    double worst = 0.0;
     for (int c = 0; c < 4; ++c) {
-      stats->Add(best->corners_px[static_cast<std::size_t>(c)] + Eigen::Vector2d(0.5, 0.5) - e.corners[c]);
+      const Eigen::Vector2d d = best->corners_px[static_cast<std::size_t>(c)] + Eigen::Vector2d(0.5, 0.5) - e.corners[c];
+      stats->Add(d);
+      worst = std::max(worst, d.norm());
     }
+    if (within && worst <= 0.1) ++*within;
   }
 }
 
@@ -550,11 +579,32 @@ TEST(AprilTagDetectorTest, RealTestImagesMatchExpectedDetections) {
     } else {
       EXPECT_EQ(m_plain, static_cast<int>(expected.size()));
     }
-    // README: "within 0.05 px"; measured here 0.111 / 0.050 / 0.140 px max (mean <= 0.007 px),
-    // images decoded by OpenCV's libjpeg rather than libapriltag's own decoder.
+    // Decoded by OpenCV (libjpeg-turbo): measured 0.111 / 0.050 / 0.140 px max (mean <= 0.007
+    // px), 24 of image 2's 25 tags found.
     EXPECT_LT(s_plain.max, 0.15);
     EXPECT_LT(s_plain.mean(), 0.01);
     EXPECT_EQ(m_edges, m_plain);
+
+    // Decoded by libapriltag's own decoder, as upstream's test that wrote the files: measured
+    // (libapriltag 3.3) image 2's 25 tags to 1e-4 px; images 1 and 3 every tag but one within
+    // 0.1 px (0.1105 and 0.1410 px: those two tags differ from the files by about 0.1 px in
+    // each coordinate, probably a libapriltag version difference: the files come from upstream,
+    // and all the other corners agree to 1e-4 px).
+    const PjpegImage jpeg(dir / (std::string(names[i]) + ".jpg"));
+    ASSERT_NE(jpeg.grey, nullptr) << "pjpeg could not decode " << names[i];
+    ::meshsteer::testing::PixelErrorStats s_pjpeg;
+    int m_pjpeg = 0, within = 0;
+    CompareExpected(expected, plain->Detect(jpeg.view()), &s_pjpeg, &m_pjpeg, &within);
+    std::printf("  decoded by pjpeg: matched %d, %d of %zu tags within 0.1 px, %s\n", m_pjpeg, within,
+                expected.size(), s_pjpeg.Text().c_str());
+    EXPECT_EQ(m_pjpeg, static_cast<int>(expected.size()));
+    if (i == 1) {
+      EXPECT_EQ(within, static_cast<int>(expected.size()));
+      EXPECT_LT(s_pjpeg.max, 0.001);
+    } else {
+      EXPECT_GE(within, static_cast<int>(expected.size()) - 1);
+      EXPECT_LT(s_pjpeg.max, 0.15);
+    }
   }
 }
 
