@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
@@ -239,14 +240,31 @@ TEST(AprilTagDetectorTest, NoBiasOverSubpixelPositions) {
   EXPECT_LT(edges.stats.max, 0.1);
 }
 
+// One clean render of a random tag scene (5 x 3 tags, dmin..dmax m, tilts up to max_tilt_rad)
+// from the first test camera (pinhole), whose rig `rig` receives.
+render::RenderedFrame RenderTagFrame(std::uint32_t seed_offset, double dmin, double dmax,
+                                     double max_tilt_rad, CameraRig* rig) {
+  std::mt19937 rng(meshsteer::testing::TestSeed() + seed_offset);
+  rig->cameras = {testing::TestCameras()[0]};
+  auto renderer = render::Renderer::Create(CleanOptions(), *rig);
+  return renderer->Render(
+      0, testing::RandomTagScene(rig->cameras[0], &rng, 5, 3, dmin, dmax, max_tilt_rad), 0);
+}
+
+// The rows a tag's corners span (lowest, highest y).
+std::pair<double, double> RowSpan(const std::array<Eigen::Vector2d, 4>& corners) {
+  double lo = corners[0].y(), hi = lo;
+  for (const auto& c : corners) {
+    lo = std::min(lo, c.y());
+    hi = std::max(hi, c.y());
+  }
+  return {lo, hi};
+}
+
 // Tracking mode: the same tags as a full-frame detection, corners agree after refinement.
 TEST(AprilTagDetectorTest, TrackingFindsTheSameTags) {
-  std::mt19937 rng(meshsteer::testing::TestSeed() + 40);
   CameraRig rig;
-  rig.cameras = {testing::TestCameras()[0]};
-  auto renderer = render::Renderer::Create(CleanOptions(), rig);
-  const render::Scene scene = testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 0.5, 2.5, 45.0 * M_PI / 180);
-  const render::RenderedFrame frame = renderer->Render(0, scene, 0);
+  const render::RenderedFrame frame = RenderTagFrame(40, 0.5, 2.5, 45.0 * M_PI / 180, &rig);
   auto det = AprilTagDetector::Create(AprilTagDetectorOptions());
   const TagDetectionResult full = det->Detect(View(frame.image));
   const auto truths = TagTruths(frame.truth);
@@ -283,12 +301,8 @@ TEST(AprilTagDetectorTest, TrackingFindsTheSameTags) {
 // wholly inside it, and bands that overlap by more than the tallest tag find, together, every
 // tag of the whole-frame search, with the same corners (refined on the whole frame).
 TEST(AprilTagDetectorTest, BandsOfRowsFindTheWholeFramesTags) {
-  std::mt19937 rng(meshsteer::testing::TestSeed() + 45);
   CameraRig rig;
-  rig.cameras = {testing::TestCameras()[0]};
-  auto renderer = render::Renderer::Create(CleanOptions(), rig);
-  const render::Scene scene = testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 0.5, 2.0, 45.0 * M_PI / 180);
-  const render::RenderedFrame frame = renderer->Render(0, scene, 0);
+  const render::RenderedFrame frame = RenderTagFrame(45, 0.5, 2.0, 45.0 * M_PI / 180, &rig);
   const Camera& camera = rig.cameras[0].camera;
   AprilTagDetectorOptions options;
   options.quad_decimate = 1.0;
@@ -297,11 +311,7 @@ TEST(AprilTagDetectorTest, BandsOfRowsFindTheWholeFramesTags) {
   ASSERT_GE(whole.tags.size(), 8u);
   double tallest = 0.0;
   for (const TagDetection& t : whole.tags) {
-    double lo = 1e9, hi = -1e9;
-    for (const auto& c : t.corners_px) {
-      lo = std::min(lo, c.y());
-      hi = std::max(hi, c.y());
-    }
+    const auto [lo, hi] = RowSpan(t.corners_px);
     tallest = std::max(tallest, hi - lo);
   }
   const int height = frame.image.height, overlap = static_cast<int>(std::ceil(tallest)) + 8;
@@ -312,11 +322,7 @@ TEST(AprilTagDetectorTest, BandsOfRowsFindTheWholeFramesTags) {
     const int begin = k * height / 3 - overlap / 2, end = (k + 1) * height / 3 + overlap / 2;
     bands.push_back(det->DetectRows(View(frame.image), begin, end, &camera));
     for (const TagDetection& w : whole.tags) {
-      double lo = 1e9, hi = -1e9;
-      for (const auto& c : w.corners_px) {
-        lo = std::min(lo, c.y());
-        hi = std::max(hi, c.y());
-      }
+      const auto [lo, hi] = RowSpan(w.corners_px);
       const bool inside = lo >= begin + 1 && hi <= end - 2;
       const bool outside = hi < begin || lo >= end;
       bool found = false;
@@ -367,12 +373,8 @@ TEST(AprilTagDetectorTest, BandsOfRowsFindTheWholeFramesTags) {
 // Grey(): a colour frame converted once (the front end's windows and band share it), a grey one
 // passed through; searching the grey view finds what searching the colour frame finds.
 TEST(AprilTagDetectorTest, GreyViewIsTheSearchedImage) {
-  std::mt19937 rng(meshsteer::testing::TestSeed() + 46);
   CameraRig rig;
-  rig.cameras = {testing::TestCameras()[0]};
-  auto renderer = render::Renderer::Create(CleanOptions(), rig);
-  const render::RenderedFrame frame =
-      renderer->Render(0, testing::RandomTagScene(rig.cameras[0], &rng, 5, 3, 0.5, 2.0, 0.5), 0);
+  const render::RenderedFrame frame = RenderTagFrame(46, 0.5, 2.0, 0.5, &rig);
   auto det = AprilTagDetector::Create(AprilTagDetectorOptions());
   const ImageView colour = View(frame.image);
   ASSERT_EQ(colour.channels, 3);

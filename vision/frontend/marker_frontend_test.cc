@@ -109,6 +109,20 @@ class MarkerFrontEndTest : public ::testing::Test {
     return a;
   }
 
+  // Live's windows: a blocking full search every third frame, on schedule only.
+  static FrontEndOptions LiveSchedule() {
+    FrontEndOptions o;
+    o.tracking_mode = true;
+    o.full_search_interval = 3;
+    o.full_search_on_loss = false;
+    return o;
+  }
+  // Track(LiveSchedule()), tracked once for the tests that compare with it.
+  static const Accuracy& LiveScheduleBlocking() {
+    static const Accuracy a = Track(LiveSchedule());
+    return a;
+  }
+
   static testing::TempDir* dir_;
 };
 testing::TempDir* MarkerFrontEndTest::dir_ = nullptr;
@@ -156,14 +170,13 @@ TEST_F(MarkerFrontEndTest, TrackingWindowsAreAsAccurateButMissCardsTurningIntoVi
 // 24; staggered 45 in 24 (a card turning into view is seen by a second camera only at that
 // camera's next full search); RMS 0.49-0.55 mm, none wrong.
 TEST_F(MarkerFrontEndTest, WindowsOnScheduleBoundTheCostOfAFrame) {
-  FrontEndOptions o;
-  o.tracking_mode = true;
-  o.full_search_interval = 3;
-  const Accuracy on_loss = Track(o);
-  o.full_search_on_loss = false;
-  const Accuracy scheduled = Track(o);
+  FrontEndOptions o = LiveSchedule();
+  const Accuracy& scheduled = LiveScheduleBlocking();
   o.stagger_full_searches = true;
   const Accuracy staggered = Track(o);
+  o.stagger_full_searches = false;
+  o.full_search_on_loss = true;
+  const Accuracy on_loss = Track(o);
   std::printf("full search on loss: %d values, %lld of %lld frames searched whole; on schedule: "
               "%d values, %lld; staggered: %d values, %lld, at most %d cameras a frame (not "
               "staggered: %d); RMS %.2f / %.2f / %.2f mm\n",
@@ -213,11 +226,8 @@ TEST_F(MarkerFrontEndTest, FullSearchesKeepTheirLostTagsInWindows) {
 // with the loop that feeds them frames as fast as it can; in live the frames come at the
 // camera's rate); RMS 0.49-0.54 mm, none wrong.
 TEST_F(MarkerFrontEndTest, BackgroundFullSearchesKeepEveryFrameToItsWindows) {
-  FrontEndOptions o;
-  o.tracking_mode = true;
-  o.full_search_interval = 3;
-  o.full_search_on_loss = false;
-  const Accuracy blocking = Track(o);
+  FrontEndOptions o = LiveSchedule();
+  const Accuracy& blocking = LiveScheduleBlocking();
   o.background_full_search = true;
   const Accuracy waited = Track(o, true);
   const Accuracy free_running = Track(o, false);
@@ -256,11 +266,8 @@ TEST_F(MarkerFrontEndTest, BackgroundFullSearchesKeepEveryFrameToItsWindows) {
 // frames, 3 cameras): blocking 52 values, sliced 54, sliced with sweeps on loss too 52; RMS
 // 0.52-0.55 mm, none wrong.
 TEST_F(MarkerFrontEndTest, SlicedFullSearchesSpreadTheCostOverFrames) {
-  FrontEndOptions o;
-  o.tracking_mode = true;
-  o.full_search_interval = 3;
-  o.full_search_on_loss = false;
-  const Accuracy blocking = Track(o);
+  FrontEndOptions o = LiveSchedule();
+  const Accuracy& blocking = LiveScheduleBlocking();
   o.full_search_slices = 3;
   const Accuracy sliced = Track(o);
   o.full_search_on_loss = true;
