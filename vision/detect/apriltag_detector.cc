@@ -3,6 +3,8 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
+#include <cstdlib>
 #include <cmath>
 #include <limits>
 #include <opencv2/core.hpp>
@@ -159,6 +161,7 @@ std::string AprilTagDetectorOptions::Check() const {
   }
   if (nthreads < 1 || nthreads > 64) return "nthreads must be in [1, 64]";
   if (max_hamming < 0 || max_hamming > 3) return "max_hamming must be in [0, 3]";
+  if (track_max_hamming < 0 || track_max_hamming > 2) return "track_max_hamming must be in [0, 2]";
   if (bad(min_decision_margin) || min_decision_margin < 0) return "min_decision_margin must be >= 0";
   if (bad(min_white_black_diff) || !(min_white_black_diff == 0 ||
                                      (min_white_black_diff >= 1 && min_white_black_diff <= 255))) {
@@ -185,12 +188,35 @@ std::string AprilTagDetectorOptions::Check() const {
   return "";
 }
 
+// A family of some of `base`'s codes only, in the order of `ids` (its detections' ids index
+// `ids`). It shares base's bit layout and name: `base` must outlive it. Freed by
+// FreeSubsetFamily once no detector holds it.
+apriltag_family_t* SubsetFamily(const apriltag_family_t& base, const std::vector<int>& ids) {
+  auto* sub = static_cast<apriltag_family_t*>(std::calloc(1, sizeof(apriltag_family_t)));
+  auto* codes = static_cast<std::uint64_t*>(std::calloc(ids.size(), sizeof(std::uint64_t)));
+  MESHSTEER_CHECK(sub != nullptr && codes != nullptr);
+  *sub = base;
+  sub->impl = nullptr;
+  sub->ncodes = static_cast<std::uint32_t>(ids.size());
+  for (std::size_t k = 0; k < ids.size(); ++k) codes[k] = base.codes[ids[k]];
+  sub->codes = codes;
+  return sub;
+}
+void FreeSubsetFamily(apriltag_family_t* sub) {
+  if (!sub) return;
+  std::free(sub->codes);
+  std::free(sub);
+}
+
 struct AprilTagDetector::Impl {
   AprilTagDetectorOptions options;
   const FamilyEntry* entry = nullptr;
   // One family object per detector: libapriltag keeps its decoding table inside the family.
   apriltag_family_t* family = nullptr;        // of `full`
   apriltag_family_t* track_family = nullptr;  // of `track`
+  // Of `track` too, with track_max_hamming bits: the codes of track_ids only (ids indexing it).
+  apriltag_family_t* track_subset = nullptr;
+  std::vector<int> track_subset_ids;
   DetectorHandle full;   // full frame, options' decimation
   DetectorHandle track;  // tracking windows, no decimation
   cv::Mat gray_storage;
@@ -208,18 +234,24 @@ struct AprilTagDetector::Impl {
     // The detectors reference the families: remove them before they are destroyed.
     apriltag_detector_clear_families(full.td);
     apriltag_detector_clear_families(track.td);
+    FreeSubsetFamily(track_subset);
     if (family) entry->destroy(family);
     if (track_family) entry->destroy(track_family);
   }
 
-  void Configure(apriltag_detector_t* td, apriltag_family_t* fam, double decimate) const {
+  int TrackBits() const {
+    return track_subset ? std::max(options.max_hamming, options.track_max_hamming)
+                        : options.max_hamming;
+  }
+
+  void Configure(apriltag_detector_t* td, apriltag_family_t* fam, double decimate, int bits) const {
     td->quad_decimate = static_cast<float>(decimate);
     td->quad_sigma = static_cast<float>(options.quad_sigma);
     td->refine_edges = options.refine_edges;
     td->decode_sharpening = options.decode_sharpening;
     td->nthreads = options.nthreads;
     td->debug = false;
-    apriltag_detector_add_family_bits(td, fam, options.max_hamming);
+    apriltag_detector_add_family_bits(td, fam, bits);
   }
 
   GrayView Gray(const ImageView& image) {
@@ -236,7 +268,7 @@ struct AprilTagDetector::Impl {
   // Runs libapriltag on a window of the grey image, at `upsample` times its resolution;
   // appends detections (full-image pixels).
   void Run(apriltag_detector_t* td, const GrayView& g, const Rect& r, std::vector<TagDetection>* out,
-           int upsample = 1) {
+           int upsample, int max_hamming) {
     // libapriltag 3.3 crashes (apriltag_quad_thresh) on tiny images; no tag fits in them anyway.
     const double min_size = kMinSearchSizePx * std::max(1.0f, td->quad_decimate);
     if (r.x1 - r.x0 < min_size || r.y1 - r.y0 < min_size) return;
@@ -252,9 +284,9 @@ struct AprilTagDetector::Impl {
     const Detections dets(apriltag_detector_detect(td, &im));
     for (int i = 0; i < dets.size(); ++i) {
       const apriltag_detection_t* d = dets[i];
-      if (d->hamming > options.max_hamming || d->decision_margin < options.min_decision_margin) continue;
+      if (d->hamming > max_hamming || d->decision_margin < options.min_decision_margin) continue;
       TagDetection t;
-      t.id = d->id;
+      t.id = d->family == track_subset ? track_subset_ids[static_cast<std::size_t>(d->id)] : d->id;
       t.hamming = d->hamming;
       t.decision_margin = d->decision_margin;
       // libapriltag: pixel centres at +0.5, so its coordinates scale with the upsampling.
@@ -335,8 +367,23 @@ std::unique_ptr<AprilTagDetector> AprilTagDetector::Create(const AprilTagDetecto
   impl->family = impl->entry->create();
   impl->track_family = impl->entry->create();
   MESHSTEER_CHECK(impl->family != nullptr && impl->track_family != nullptr);
-  impl->Configure(impl->full.td, impl->family, options.quad_decimate);
-  impl->Configure(impl->track.td, impl->track_family, 1.0);
+  impl->Configure(impl->full.td, impl->family, options.quad_decimate, options.max_hamming);
+  impl->Configure(impl->track.td, impl->track_family, 1.0, options.max_hamming);
+  if (!options.track_ids.empty() && options.track_max_hamming > options.max_hamming) {
+    std::vector<int> ids = options.track_ids;
+    std::sort(ids.begin(), ids.end());
+    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    for (int id : ids) {
+      if (id < 0 || id >= static_cast<int>(impl->family->ncodes))
+        ThrowInputError("AprilTagDetectorOptions", "track_ids",
+                        "tag id " + std::to_string(id) + " is not in " +
+                            TagFamilyName(options.family) + " (ids 0.." +
+                            std::to_string(impl->family->ncodes - 1) + ")");
+    }
+    impl->track_subset_ids = ids;
+    impl->track_subset = SubsetFamily(*impl->family, ids);
+    impl->Configure(impl->track.td, impl->track_subset, 1.0, options.track_max_hamming);
+  }
   return std::unique_ptr<AprilTagDetector>(new AprilTagDetector(std::move(impl)));
 }
 
@@ -359,7 +406,7 @@ TagDetectionResult AprilTagDetector::DetectRows(const ImageView& image, int row_
   const auto t0 = Clock::now();
   impl_->SetWhiteBlackDiff(g, &result);
   const Rect rows{0, std::clamp(row_begin, 0, g.height), g.width, std::clamp(row_end, 0, g.height)};
-  if (rows.y1 > rows.y0) impl_->Run(impl_->full.td, g, rows, &result.tags);
+  if (rows.y1 > rows.y0) impl_->Run(impl_->full.td, g, rows, &result.tags, 1, impl_->options.max_hamming);
   if (!skip_ids.empty()) {
     result.tags.erase(std::remove_if(result.tags.begin(), result.tags.end(),
                                      [&](const TagDetection& t) {
@@ -427,12 +474,16 @@ TagDetectionResult AprilTagDetector::Track(const ImageView& image,
   impl_->SetWhiteBlackDiff(g, &result);
   std::vector<TagDetection> found;
   for (std::size_t i = 0; i < rects.size(); ++i)
-    impl_->Run(impl_->track.td, g, rects[i], &found, small[i] ? 2 : 1);
+    impl_->Run(impl_->track.td, g, rects[i], &found, small[i] ? 2 : 1, impl_->TrackBits());
   result.detect_ms = MsSince(t0);
   result.num_regions = static_cast<int>(rects.size());
   for (const TagDetection& t : found) {
     bool ok = false;
-    for (const auto& [r, id] : accept) ok = ok || (r.Contains(t.centre_px) && (id < 0 || id == t.id));
+    // A window predicting an id takes that id with up to TrackBits() bits corrected; one
+    // predicting any id takes any with max_hamming.
+    for (const auto& [r, id] : accept)
+      ok = ok || (r.Contains(t.centre_px) && (id < 0 ? t.hamming <= impl_->options.max_hamming
+                                                     : id == t.id));
     if (!ok) continue;
     bool duplicate = false;
     for (TagDetection& k : result.tags) {

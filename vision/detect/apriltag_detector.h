@@ -87,6 +87,16 @@ struct AprilTagDetectorOptions {
   // tags): tags whose shortest side is 8-12 px found 105 times instead of 41, 12-16 px 267
   // instead of 206, 16-20 px 201 instead of 187 (docs/detection.md).
   double track_upsample_below_px = 20.0;
+  // Tracking windows: bits corrected for the ids of track_ids (the tags a tracker expects, e.g.
+  // a marker spec's) when a window predicts that id; every other id, and windows predicting any
+  // id (-1), keep max_hamming. A window already says which tag to expect, so a second corrected
+  // bit (a cell blurred or lit into the wrong shade) is safe there: a random quad matches one
+  // given id within 2 bits with odds of about 1e-8 (tag36h11). libapriltag's decoding table
+  // for 2 bits takes about 60 kB per id of track_ids (36 MB for all of tag36h11's 587, hence
+  // the list). The larger of this and max_hamming applies; 0..2. Create() refuses ids that
+  // the family does not have.
+  int track_max_hamming = 2;
+  std::vector<int> track_ids;
 
   std::string Check() const;  // empty if valid, else what is wrong (names the field)
 };

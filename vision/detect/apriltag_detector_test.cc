@@ -297,6 +297,95 @@ TEST(AprilTagDetectorTest, TrackingFindsTheSameTags) {
   EXPECT_EQ(det->Track(View(frame.image), {outside}).num_regions, 0);
 }
 
+// Paints cell (i, j) of a tag's 8 x 8 grid inside its black border (tag coordinates -1..1
+// across the corners, OpenCV pixel convention) in the opposite shade: one bit of its code
+// flipped when the cell is a data cell (1..6).
+void FlipCell(const Eigen::Vector2d (&corners)[4], int i, int j, render::Image8* image) {
+  const std::vector<cv::Point2f> tag = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
+  std::vector<cv::Point2f> px;
+  for (int k = 0; k < 4; ++k)
+    px.emplace_back(static_cast<float>(corners[k].x()), static_cast<float>(corners[k].y()));
+  const cv::Mat to_image = cv::getPerspectiveTransform(tag, px), to_tag = to_image.inv();
+  auto map = [](const cv::Mat& h, double x, double y) {
+    const double w = h.at<double>(2, 0) * x + h.at<double>(2, 1) * y + h.at<double>(2, 2);
+    return Eigen::Vector2d((h.at<double>(0, 0) * x + h.at<double>(0, 1) * y + h.at<double>(0, 2)) / w,
+                           (h.at<double>(1, 0) * x + h.at<double>(1, 1) * y + h.at<double>(1, 2)) / w);
+  };
+  // The card's own black (its border, cell 0) and white (the quiet zone outside the border):
+  // the light shades cards differently.
+  auto sample = [&](double u, double v) {
+    const Eigen::Vector2d p = map(to_image, u, v);
+    return image->row(static_cast<int>(std::lround(p.y())))[3 * static_cast<int>(std::lround(p.x()))];
+  };
+  const double x0 = -1 + 0.25 * i, y0 = -1 + 0.25 * j;  // the cell is [x0, x0 + 0.25] x [y0, ...]
+  const Eigen::Vector2d centre = map(to_image, x0 + 0.125, y0 + 0.125);
+  const std::uint8_t black = sample(-0.875, y0 + 0.125), white = sample(-1.1, y0 + 0.125);
+  const std::uint8_t paint = sample(x0 + 0.125, y0 + 0.125) < (black + white) / 2 ? white : black;
+  Eigen::Vector2d lo = centre, hi = centre;
+  for (double u : {x0, x0 + 0.25})
+    for (double v : {y0, y0 + 0.25}) {
+      lo = lo.cwiseMin(map(to_image, u, v));
+      hi = hi.cwiseMax(map(to_image, u, v));
+    }
+  for (int y = static_cast<int>(std::floor(lo.y())); y <= static_cast<int>(std::ceil(hi.y())); ++y)
+    for (int x = static_cast<int>(std::floor(lo.x())); x <= static_cast<int>(std::ceil(hi.x())); ++x) {
+      const Eigen::Vector2d t = map(to_tag, x, y);
+      if (t.x() < x0 || t.x() > x0 + 0.25 || t.y() < y0 || t.y() > y0 + 0.25) continue;
+      for (int c = 0; c < 3; ++c) image->row(y)[3 * x + c] = paint;
+    }
+}
+
+// track_max_hamming: a tag with two flipped bits, which the full search (one bit corrected)
+// does not find, is found in a window that predicts its id, and only there.
+TEST(AprilTagDetectorTest, WindowsCorrectTwoBitsOfThePredictedTagOnly) {
+  CameraRig rig;
+  render::RenderedFrame frame = RenderTagFrame(47, 0.6, 1.4, 30.0 * M_PI / 180, &rig);
+  const auto truths = TagTruths(frame.truth);
+  std::vector<TagPrediction> predictions;
+  for (const auto& [id, t] : truths) {
+    if (!t.visible) continue;
+    FlipCell(t.corners, 2, 3, &frame.image);
+    FlipCell(t.corners, 5, 6, &frame.image);
+    TagPrediction p;
+    p.id = id;
+    for (int c = 0; c < 4; ++c) p.corners_px[c] = t.corners[c] + Eigen::Vector2d(2.0, -1.0);
+    predictions.push_back(p);
+  }
+  ASSERT_GE(predictions.size(), 8u);
+  AprilTagDetectorOptions options;
+  for (const TagPrediction& p : predictions) options.track_ids.push_back(p.id);
+  auto det = AprilTagDetector::Create(options);
+  AprilTagDetectorOptions one_bit = options;
+  one_bit.track_max_hamming = 1;
+  auto det1 = AprilTagDetector::Create(one_bit);
+  AprilTagDetectorOptions no_ids;  // track_max_hamming applies to track_ids only
+  auto det_no_ids = AprilTagDetector::Create(no_ids);
+  const TagDetectionResult full = det->Detect(View(frame.image));
+  const TagDetectionResult tracked = det->Track(View(frame.image), predictions);
+  const TagDetectionResult tracked1 = det1->Track(View(frame.image), predictions);
+  const TagDetectionResult tracked_no_ids = det_no_ids->Track(View(frame.image), predictions);
+  std::vector<TagPrediction> wrong = predictions, any = predictions;
+  for (TagPrediction& p : wrong) p.id += 1;
+  for (TagPrediction& p : any) p.id = -1;
+  const TagDetectionResult tracked_wrong = det->Track(View(frame.image), wrong);
+  const TagDetectionResult tracked_any = det->Track(View(frame.image), any);
+  int two_bits = 0;
+  for (const TagDetection& t : tracked.tags) two_bits += t.hamming == 2;
+  std::printf("tags with 2 flipped bits: %zu; full search finds %zu, windows with their ids %zu "
+              "(%d corrected by 2 bits), with track_max_hamming 1: %zu, windows predicting "
+              "another id: %zu, any id: %zu\n",
+              predictions.size(), full.tags.size(), tracked.tags.size(), two_bits,
+              tracked1.tags.size(), tracked_wrong.tags.size(), tracked_any.tags.size());
+  EXPECT_TRUE(full.tags.empty());
+  EXPECT_GE(tracked.tags.size(), predictions.size() - 1);
+  EXPECT_EQ(two_bits, static_cast<int>(tracked.tags.size()));
+  for (const TagDetection& t : tracked.tags) EXPECT_TRUE(truths.at(t.id).visible) << t.id;
+  EXPECT_TRUE(tracked1.tags.empty());
+  EXPECT_TRUE(tracked_no_ids.tags.empty());
+  EXPECT_TRUE(tracked_wrong.tags.empty());
+  EXPECT_TRUE(tracked_any.tags.empty());
+}
+
 // DetectRows (the slices of live's sliced full searches): a band finds exactly the tags lying
 // wholly inside it, and bands that overlap by more than the tallest tag find, together, every
 // tag of the whole-frame search, with the same corners (refined on the whole frame).
@@ -634,6 +723,18 @@ TEST(AprilTagDetectorTest, BadInputGivesClearErrors) {
   o = AprilTagDetectorOptions();
   o.nthreads = 0;
   EXPECT_NE(o.Check().find("nthreads"), std::string::npos);
+  o = AprilTagDetectorOptions();
+  o.track_max_hamming = 3;
+  EXPECT_NE(o.Check().find("track_max_hamming"), std::string::npos);
+  o = AprilTagDetectorOptions();
+  o.track_ids = {3, 587};  // tag36h11 has ids 0..586
+  try {
+    AprilTagDetector::Create(o);
+    ADD_FAILURE() << "track id 587 accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("587"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("tag36h11"), std::string::npos) << e.what();
+  }
   o = AprilTagDetectorOptions();
   o.min_white_black_diff = 0.5;
   EXPECT_NE(o.Check().find("min_white_black_diff"), std::string::npos);

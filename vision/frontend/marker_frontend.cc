@@ -340,6 +340,9 @@ MarkerFrontEnd::MarkerFrontEnd(const CameraRig& rig, const reconstruct::Tracking
                                 : (spec.tag_family.empty() ? "tag36h11" : spec.tag_family));
     det.quad_decimate = options.decimate;
     det.max_hamming = options.max_hamming;
+    // Windows correct a second bit of the spec's tags (detect::AprilTagDetectorOptions).
+    for (const reconstruct::TrackedMarker& m : spec.markers)
+      if (m.tag_id >= 0) det.track_ids.push_back(m.tag_id);
     for (int c = 0; c < rig.num_cameras(); ++c) {
       CameraState& s = impl_->cameras[c];
       s.tags = detect::AprilTagDetector::Create(det);

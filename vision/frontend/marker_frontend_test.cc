@@ -130,7 +130,8 @@ testing::TempDir* MarkerFrontEndTest::dir_ = nullptr;
 // Measured (24 frames, 3 cameras; before the lost tags' windows after full searches and the 2x
 // windows of small tags): full frames 62 values, RMS 0.61 mm; windows with a full search
 // every 2 / 3 / 5 / 10 frames: 57 / 52 / 43 / 39 values in 45 / 32 / 24 / 20 of 72 frames
-// searched whole. Now: full frames 66, every 2 / 10 frames 61 / 45. Cards turning into view are only found by the next full search: the windows
+// searched whole. Now (with 2 bits corrected in windows for the spec's tags): full frames 69,
+// every 2 / 10 frames 64 / 44. Cards turning into view are only found by the next full search: the windows
 // trade values for time, which is why tracking mode is off by default.
 TEST_F(MarkerFrontEndTest, TrackingWindowsAreAsAccurateButMissCardsTurningIntoView) {
   FrontEndOptions full;
@@ -166,9 +167,9 @@ TEST_F(MarkerFrontEndTest, TrackingWindowsAreAsAccurateButMissCardsTurningIntoVi
 // Live's bounded-cost windows: without full_search_on_loss the whole frame is searched only on
 // schedule (exactly every third frame per camera here), and staggered schedules spread those
 // searches over the cameras (one camera a frame). Measured (24 frames, 3 cameras): full
-// searches on loss 54 values in 30 of 72 frames searched whole; on schedule only 52 values in
-// 24; staggered 45 in 24 (a card turning into view is seen by a second camera only at that
-// camera's next full search); RMS 0.49-0.55 mm, none wrong.
+// searches on loss 57 values in 30 of 72 frames searched whole; on schedule only 55 values in
+// 24; staggered 48 in 24 (a card turning into view is seen by a second camera only at that
+// camera's next full search); RMS 0.57-0.61 mm, none wrong.
 TEST_F(MarkerFrontEndTest, WindowsOnScheduleBoundTheCostOfAFrame) {
   FrontEndOptions o = LiveSchedule();
   const Accuracy& scheduled = LiveScheduleBlocking();
@@ -202,7 +203,7 @@ TEST_F(MarkerFrontEndTest, WindowsOnScheduleBoundTheCostOfAFrame) {
 
 // recover_lost_in_windows (the default): after each full search, last frame's tags that it
 // missed are searched in windows (small ones at twice the resolution). Measured (24 frames, 3
-// cameras, full frames): 66 values instead of 62, RMS 0.61 mm either way, none wrong.
+// cameras, full frames): 69 values instead of 62, RMS 0.66 / 0.61 mm, none wrong.
 TEST_F(MarkerFrontEndTest, FullSearchesKeepTheirLostTagsInWindows) {
   FrontEndOptions o;
   const Accuracy with = Track(o);
@@ -221,10 +222,10 @@ TEST_F(MarkerFrontEndTest, FullSearchesKeepTheirLostTagsInWindows) {
 // for a full search; a search's new tags enter the windows one frame later than a blocking
 // search would find them. With every search finished before the next frame the run is
 // repeatable: the same schedule (frames 0, 3, ..., 21: 24 searches). Measured (24 frames, 3
-// cameras): blocking 52 values, background waited for 45 (cards turning into view are seen a
-// frame later), free-running 34-36 (timing-dependent: here the three workers share a core
+// cameras): blocking 55 values, background waited for 48 (cards turning into view are seen a
+// frame later), free-running 39-42 (timing-dependent: here the three workers share a core
 // with the loop that feeds them frames as fast as it can; in live the frames come at the
-// camera's rate); RMS 0.49-0.54 mm, none wrong.
+// camera's rate); RMS 0.57-0.60 mm, none wrong.
 TEST_F(MarkerFrontEndTest, BackgroundFullSearchesKeepEveryFrameToItsWindows) {
   FrontEndOptions o = LiveSchedule();
   const Accuracy& blocking = LiveScheduleBlocking();
@@ -263,8 +264,8 @@ TEST_F(MarkerFrontEndTest, BackgroundFullSearchesKeepEveryFrameToItsWindows) {
 // frame after the first two searches one band besides the windows, no frame searches whole,
 // and a sweep ends where a scheduled full search would have been (the same 24 searches). The
 // tags a band finds are used in its own frame, unlike background searches. Measured (24
-// frames, 3 cameras): blocking 52 values, sliced 54, sliced with sweeps on loss too 52; RMS
-// 0.52-0.55 mm, none wrong.
+// frames, 3 cameras): blocking 55 values, sliced 57, sliced with sweeps on loss too 55; RMS
+// 0.58-0.61 mm, none wrong.
 TEST_F(MarkerFrontEndTest, SlicedFullSearchesSpreadTheCostOverFrames) {
   FrontEndOptions o = LiveSchedule();
   const Accuracy& blocking = LiveScheduleBlocking();
