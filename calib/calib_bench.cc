@@ -2,11 +2,13 @@
 // (docs/calibration.md quotes its output).
 //
 //   calib_bench synthetic [--frames N] [--radius M] [--cameras N] [--seed S] [--noise PX]
-//                         [--preset NAME ...]
+//                         [--preset NAME | --scene FILE ...]
 //       The geometry of the synthetic world's calibration presets (samples/scene: the same
 //       cameras and board motion that `meshsteer synth` renders), with corner detections
 //       replaced by the exact projections + Gaussian noise (PX per coordinate, default 0.3):
-//       clean, 10 % outlier corners, and camera 2 sharing views with camera 1 only.
+//       clean, 10 % outlier corners, and camera 2 sharing views with camera 1 only. A scene
+//       file (YAML or JSON, as `meshsteer synth --scene` reads) gives other cameras or board
+//       motion; --frames, --radius and --cameras still override it.
 //   calib_bench real DIR
 //       OpenCV's stereo sample (DIR/left01.jpg ... right14.jpg, 9 x 6 corners, 25 mm).
 //   calib_bench rendered SCENE_DIR
@@ -98,9 +100,15 @@ struct Geometry {
   int num_cameras = 0;    // > 0 overrides the camera count
 };
 
-SyntheticCase MakePresetCase(const std::string& preset, const Geometry& g, double noise_px,
+// A preset's or a scene file's options, named as the tables name the case.
+struct CaseSource {
+  std::string label;
+  scene::SceneOptions options;
+};
+
+SyntheticCase MakePresetCase(const CaseSource& source, const Geometry& g, double noise_px,
                              double outliers, std::uint32_t seed) {
-  scene::SceneOptions o = scene::PresetOptions(preset);
+  scene::SceneOptions o = source.options;
   if (g.frames > 0) o.frames = g.frames;
   if (g.radius_m > 0) o.cameras.ring_radius_m = g.radius_m;
   if (g.num_cameras > 0) o.cameras.count = g.num_cameras;
@@ -190,20 +198,21 @@ void RunCase(const std::string& label, const SyntheticCase& sc, const RigOptions
   std::fflush(stdout);
 }
 
-int Synthetic(const std::vector<std::string>& presets, const Geometry& g, double noise, std::uint32_t seed) {
+int Synthetic(const std::vector<CaseSource>& sources, const Geometry& g, double noise, std::uint32_t seed) {
   std::printf("Synthetic presets, corner noise %.2f px per coordinate (expected RMS %.3f px), seed %u.\n"
               "RMS: meshsteer = joint adjustment over inliers; OpenCV = worst stereoCalibrate pair.\n\n",
               noise, noise * std::sqrt(2.0), seed);
   PrintHeader();
-  for (const std::string& preset : presets) {
-    const SyntheticCase clean = MakePresetCase(preset, g, noise, 0.0, seed);
+  for (const CaseSource& source : sources) {
+    const std::string& preset = source.label;
+    const SyntheticCase clean = MakePresetCase(source, g, noise, 0.0, seed);
     int views[8] = {0};
     for (std::size_t c = 0; c < clean.detections.size() && c < 8; ++c) views[c] = clean.detections[c].views.size();
     std::fprintf(stderr, "%s: views per camera %d %d %d %d\n", preset.c_str(), views[0], views[1], views[2], views[3]);
     RunCase(preset, clean, RigOptions());
-    RunCase(preset + " 10% outliers", MakePresetCase(preset, g, noise, 0.10, seed + 1), RigOptions());
+    RunCase(preset + " 10% outliers", MakePresetCase(source, g, noise, 0.10, seed + 1), RigOptions());
     // Camera 2 keeps only the frames camera 0 did not see: it shares views with camera 1 only.
-    SyntheticCase chain = MakePresetCase(preset, g, noise, 0.0, seed + 2);
+    SyntheticCase chain = MakePresetCase(source, g, noise, 0.0, seed + 2);
     if (chain.detections.size() >= 3) {
       std::map<std::int64_t, bool> seen0;
       for (const ViewDetection& v : chain.detections[0].views) seen0[v.frame_index] = true;
@@ -328,7 +337,7 @@ int main(int argc, char** argv) {
     if (mode == "real" && argc > 2) return Real(argv[2]);
     if (mode == "rendered" && argc > 2) return Rendered(argv[2]);
     if (mode == "synthetic") {
-      std::vector<std::string> presets;
+      std::vector<CaseSource> sources;
       Geometry g;
       double noise = 0.3;
       std::uint32_t seed = 42;
@@ -339,16 +348,19 @@ int main(int argc, char** argv) {
         else if (k == "--cameras") g.num_cameras = std::stoi(v);
         else if (k == "--seed") seed = static_cast<std::uint32_t>(std::stoul(v));
         else if (k == "--noise") noise = std::stod(v);
-        else if (k == "--preset") presets.push_back(v);
+        else if (k == "--preset") sources.push_back({v, meshsteer::scene::PresetOptions(v)});
+        else if (k == "--scene") sources.push_back({std::filesystem::path(v).stem().string(), meshsteer::scene::ReadSceneFile(v)});
         else throw std::invalid_argument("unknown option " + k);
       }
-      if (presets.empty()) presets = {"calib-aprilgrid-3cam", "calib-charuco-3cam", "calib-chessboard-3cam"};
+      if (sources.empty())
+        for (const char* name : {"calib-aprilgrid-3cam", "calib-charuco-3cam", "calib-chessboard-3cam"})
+          sources.push_back({name, meshsteer::scene::PresetOptions(name)});
       std::printf("Geometry: %s%s%s\n", g.frames ? ("frames " + std::to_string(g.frames) + " ").c_str() : "preset frames ",
                   g.radius_m > 0 ? ("ring radius " + std::to_string(g.radius_m) + " m ").c_str() : "preset radius ",
                   g.num_cameras ? ("cameras " + std::to_string(g.num_cameras)).c_str() : "preset cameras");
-      return Synthetic(presets, g, noise, seed);
+      return Synthetic(sources, g, noise, seed);
     }
-    std::fprintf(stderr, "usage: calib_bench synthetic [--frames N] [--radius M] [--cameras N] [--seed S] [--noise PX] [--preset NAME]...\n"
+    std::fprintf(stderr, "usage: calib_bench synthetic [--frames N] [--radius M] [--cameras N] [--seed S] [--noise PX] [--preset NAME | --scene FILE]...\n"
                          "       calib_bench real DIR | rendered SCENE_DIR\n");
     return 2;
   } catch (const std::exception& e) {
