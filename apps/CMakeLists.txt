@@ -80,7 +80,7 @@ endif()
 # Track command (issue 6): synth renders two 3-camera scenes of 3 frames (about 15 s), track runs.
 meshsteer_add_test(apps_track_commands_test SRCS track_commands_test.cc
                    DEPS meshsteer_marker_formats meshsteer_calib opencv_core opencv_videoio
-                        opencv_imgcodecs)
+                        opencv_imgcodecs nlohmann_json::nlohmann_json)
 if(TARGET apps_track_commands_test)
   target_compile_definitions(apps_track_commands_test PRIVATE
                              MESHSTEER_BINARY="$<TARGET_FILE:meshsteer>")

@@ -62,6 +62,17 @@ struct EvalOptions {
 };
 int RunEval(const EvalOptions& options, std::ostream& out);
 
+// eval-markers: tracked 3D markers against a synthetic scene's truth (samples/scene/scene_scoring.h).
+struct EvalMarkersOptions {
+  std::string scene;   // folder of meshsteer synth (markers.csv, truth2d/)
+  std::string pred;    // tracked markers (C3D, TRC, CSV)
+  MarkerReadOptions marker_read;
+  double min_side_px = 16.0;
+  double wrong_mm = 20.0;
+  bool json = false;
+};
+int RunEvalMarkers(const EvalMarkersOptions& options, std::ostream& out);
+
 // Transfer back end (issue 4): train, animate, markers-from-mesh.
 struct TrainCommandOptions {
   std::string mesh;        // mesh sequence (any mesh format)

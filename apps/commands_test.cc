@@ -3,6 +3,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <regex>
 #include <sstream>
 
 #include "apps/commands.h"
@@ -138,6 +139,23 @@ TEST(Meshsteer, SynthWritesASceneAndRejectsBadSceneFiles) {
   // The scene's files read back through the other commands.
   const RunResult info = RunMeshsteer(dir, "info '" + out + "/markers.csv' '" + out + "/rig.yaml' '" + out + "/mesh'");
   EXPECT_EQ(info.status, 0) << info.err;
+  // The truth scored against itself: no error, and every value is either a marker-frame that
+  // 2+ cameras see (all of which are "tracked") or one that fewer see. (smoke-tiny's 320 x 180
+  // cameras see few markers together; the track test scores real tracking.)
+  const RunResult self = RunMeshsteer(dir, "eval-markers --scene '" + out + "' --pred '" + out + "/markers.csv'");
+  ASSERT_EQ(self.status, 0) << self.err;
+  std::smatch all;
+  ASSERT_TRUE(std::regex_search(
+      self.out, all,
+      std::regex(R"(\| all \| ([0-9]+) \| ([0-9.]+) \| [0-9.]+ \| 0 \| ([0-9]+) / ([0-9]+) = [^|]+\| [^|]+\| ([0-9]+) \|)")))
+      << self.out;
+  EXPECT_GT(std::stoi(all[1]), 0) << self.out;
+  EXPECT_EQ(all[2], "0.000");
+  EXPECT_EQ(all[3], all[4]) << self.out;
+  EXPECT_EQ(std::stoi(all[3]) + std::stoi(all[5]), std::stoi(all[1])) << self.out;
+  const RunResult not_scene = RunMeshsteer(dir, "eval-markers --scene '" + (dir / "d").string() + "' --pred '" + out + "/markers.csv'");
+  EXPECT_EQ(not_scene.status, 1);
+  EXPECT_NE(not_scene.err.find("markers.csv"), std::string::npos) << not_scene.err;
   std::ofstream(dir / "bad.yaml") << "preset: smoke-tiny\nfps: -30\n";
   const RunResult bad = RunMeshsteer(dir, "synth --scene '" + (dir / "bad.yaml").string() + "' -o '" + (dir / "b").string() + "'");
   EXPECT_EQ(bad.status, 1);

@@ -1,11 +1,14 @@
 // meshsteer eval: the metrics of DESIGN.md ("Evaluation") for a predicted mesh sequence
 // against the truth, and held-out evaluation of the part-based model beside the baselines
 // (nearest frame, global ridge) on one mesh sequence with virtual markers, on the same frames.
+// meshsteer eval-markers: tracked 3D markers against a synthetic scene's ground truth.
 #include <iostream>
 
 #include "apps/command_util.h"
 #include "apps/commands.h"
 #include "core/error.h"
+#include "core/formats/marker_io.h"
+#include "samples/scene/scene_scoring.h"
 #include "transfer/evaluation.h"
 #include "transfer/heldout.h"
 #include "transfer/mesh_io.h"
@@ -151,6 +154,35 @@ int RunEval(const EvalOptions& options, std::ostream& out) {
         << " (" << train.num_frames() << " frames, " << spec.num_markers() << " virtual markers), driven by "
         << options.markers << "\n" << FormatComparisonTable(columns_out);
   }
+  return 0;
+}
+
+int RunEvalMarkers(const EvalMarkersOptions& options, std::ostream& out) {
+  const MarkerTrajectories pred = ReadMarkers(options.pred, options.marker_read);
+  scene::MarkerScoreOptions o;
+  o.min_side_px = options.min_side_px;
+  o.wrong_mm = options.wrong_mm;
+  const scene::MarkerScore s = scene::ScoreTrackedMarkers(options.scene, pred, o);
+  if (!options.json) {
+    out << options.pred << " against " << options.scene << ": " << scene::FormatMarkerScore(s, o);
+    return 0;
+  }
+  auto row = [](const scene::MarkerScoreRow& r) {
+    return nlohmann::json{{"values", r.values},
+                          {"rms_mm", r.rms_mm},
+                          {"max_mm", r.max_mm},
+                          {"wrong", r.wrong},
+                          {"visible_2plus", r.visible_2plus},
+                          {"tracked_visible_2plus", r.tracked_visible_2plus},
+                          {"large_2plus", r.large_2plus},
+                          {"tracked_large_2plus", r.tracked_large_2plus},
+                          {"tracked_not_visible", r.tracked_not_visible},
+                          {"truth_values", r.truth_values}};
+  };
+  nlohmann::json j = {{"frames", s.num_frames}, {"cameras", s.num_cameras}, {"median_mm", s.median_mm},
+                      {"min_side_px", o.min_side_px}, {"wrong_mm", o.wrong_mm}, {"all", row(s.total)}};
+  for (const scene::MarkerScoreRow& r : s.markers) j["markers"][r.name] = row(r);
+  out << j.dump(2) << "\n";
   return 0;
 }
 

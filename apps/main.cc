@@ -108,6 +108,24 @@ int main(int argc, char** argv) {
                      "--heldout: only the nearest-frame and global-ridge baselines");
   eval_cmd->callback([&] { status = meshsteer::RunEval(eval, std::cout); });
 
+  meshsteer::EvalMarkersOptions eval_markers;
+  CLI::App* eval_markers_cmd = app.add_subcommand(
+      "eval-markers", "score tracked 3D markers against a synthetic scene's truth (error, wrong "
+                      "values, recall of the markers two or more cameras see)");
+  eval_markers_cmd->add_option("--scene", eval_markers.scene, "scene folder of meshsteer synth")->required();
+  eval_markers_cmd->add_option("--pred", eval_markers.pred, "tracked markers (meshsteer track's output)")
+      ->required();
+  AddMarkerReadOptions(eval_markers_cmd, &eval_markers.marker_read);
+  eval_markers_cmd->add_option("--min-side", eval_markers.min_side_px,
+                               "tag views count as large from this shortest side (px)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  eval_markers_cmd->add_option("--wrong", eval_markers.wrong_mm, "values farther off count as wrong (mm)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  eval_markers_cmd->add_flag("--json", eval_markers.json, "print JSON instead of a table");
+  eval_markers_cmd->callback([&] { status = meshsteer::RunEvalMarkers(eval_markers, std::cout); });
+
   meshsteer::TrainCommandOptions train;
   CLI::App* train_cmd = app.add_subcommand(
       "train", "learn the part-based model from a mesh sequence and markers (segmentation, "

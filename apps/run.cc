@@ -31,6 +31,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/formats/marker_io.h"
+#include "samples/scene/scene_scoring.h"
 #include "transfer/evaluation.h"
 #include "transfer/mesh_io.h"
 #include "transfer/model.h"
@@ -121,37 +122,6 @@ std::string CompareRigs(const CameraRig& got, const CameraRig& truth) {
   s << "  max: " << std::setprecision(1) << max_mm << " mm, " << std::setprecision(3) << max_deg
     << " deg, focal " << max_focal << " %\n";
   return s.str();
-}
-
-struct MarkerErrors {
-  double rms_mm = 0, median_mm = 0, max_mm = 0;
-  int tracked = 0, truth_values = 0;
-};
-
-MarkerErrors CompareMarkers(const MarkerTrajectories& got, const MarkerTrajectories& truth) {
-  MarkerErrors e;
-  double sse = 0;
-  std::vector<double> all;
-  const int frames = std::min(got.num_frames(), truth.num_frames());
-  for (int m = 0; m < got.num_markers(); ++m) {
-    const std::optional<int> t = truth.FindMarker(got.name(m));
-    if (!t) continue;
-    for (int f = 0; f < frames; ++f) {
-      e.truth_values += truth.valid(f, *t);
-      if (!got.valid(f, m) || !truth.valid(f, *t)) continue;
-      const double d = 1000.0 * (got.position(f, m) - truth.position(f, *t)).norm();
-      sse += d * d;
-      all.push_back(d);
-      e.max_mm = std::max(e.max_mm, d);
-      ++e.tracked;
-    }
-  }
-  e.rms_mm = e.tracked ? std::sqrt(sse / e.tracked) : 0.0;
-  if (!all.empty()) {
-    std::nth_element(all.begin(), all.begin() + all.size() / 2, all.end());
-    e.median_mm = all[all.size() / 2];
-  }
-  return e;
 }
 
 // The preview: camera 0's frame with the tracked markers projected into it, beside the
@@ -303,12 +273,17 @@ int RunRun(const RunCommandOptions& options, std::ostream& out) {
   const MarkerTrajectories tracked = ReadMarkers(track.output);
   std::string marker_errors;
   if (truth_markers) {
-    const MarkerErrors e = CompareMarkers(tracked, *truth_markers);
+    const scene::MarkerScore e = scene::ScoreTrackedMarkers(options.truth, tracked);
     std::ostringstream s;
-    s << std::fixed << std::setprecision(3) << "  3D markers: RMS " << e.rms_mm << " mm, median "
-      << e.median_mm << " mm, max " << e.max_mm << " mm over " << e.tracked << " tracked values of " << e.truth_values << " ("
-      << std::setprecision(1) << (e.truth_values ? 100.0 * e.tracked / e.truth_values : 0.0)
-      << " % of all marker-frames, hidden ones included)\n";
+    s << std::fixed << std::setprecision(3) << "  3D markers: RMS " << e.total.rms_mm << " mm, median "
+      << e.median_mm << " mm, max " << e.total.max_mm << " mm over " << e.total.values << " tracked values of "
+      << e.total.truth_values << " (" << std::setprecision(1)
+      << (e.total.truth_values ? 100.0 * e.total.values / e.total.truth_values : 0.0)
+      << " % of all marker-frames, hidden ones included";
+    if (e.num_cameras > 0)
+      s << "; " << e.total.tracked_visible_2plus << " of the " << e.total.visible_2plus << " seen by 2+ cameras, "
+        << (e.total.visible_2plus ? 100.0 * e.total.tracked_visible_2plus / e.total.visible_2plus : 0.0) << " %";
+    s << ")\n";
     marker_errors = s.str();
     out << "   against the true markers:\n" << marker_errors;
   }

@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 
 #include "calib/rig_io.h"
 #include "core/formats/marker_io.h"
@@ -51,25 +52,6 @@ RunResult RunMeshsteer(const fs::path& dir, const std::string& args) {
 }
 
 // (frame, marker name) -> visible, from truth2d/camK.csv rows with point 0 (the centre).
-std::map<std::pair<int, std::string>, bool> ReadVisibility(const fs::path& path) {
-  std::map<std::pair<int, std::string>, bool> v;
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);  // header frame,target,point,u,v,visible
-  while (std::getline(in, line)) {
-    std::stringstream s(line);
-    std::string frame, target, point, u, vv, visible;
-    std::getline(s, frame, ',');
-    std::getline(s, target, ',');
-    std::getline(s, point, ',');
-    std::getline(s, u, ',');
-    std::getline(s, vv, ',');
-    std::getline(s, visible, ',');
-    if (point == "0") v[{std::stoi(frame), target}] = visible == "1";
-  }
-  return v;
-}
-
 class TrackCommandTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -139,33 +121,19 @@ Accuracy TrackAndCompare(const fs::path& dir, const fs::path& scene, const fs::p
   const MarkerTrajectories got = ReadMarkers(out.string());
   EXPECT_EQ(got.num_frames(), truth.num_frames());
   EXPECT_EQ(got.num_markers(), truth.num_markers());
-  std::vector<std::map<std::pair<int, std::string>, bool>> visible;
-  for (int c = 0; c < 3; ++c)
-    visible.push_back(ReadVisibility(scene / "truth2d" / ("cam" + std::to_string(c) + ".csv")));
-  double sse = 0.0;
-  for (int f = 0; f < std::min(got.num_frames(), truth.num_frames()); ++f) {
-    for (int m = 0; m < got.num_markers(); ++m) {
-      const std::string& name = got.name(m);
-      const std::optional<int> t = truth.FindMarker(name);
-      EXPECT_TRUE(t.has_value()) << name;
-      if (!t) continue;
-      int cams = 0;
-      for (const auto& v : visible) {
-        const auto it = v.find({f, name});
-        cams += it != v.end() && it->second;
-      }
-      a.eligible += cams >= 2;
-      if (!got.valid(f, m)) continue;
-      // (truth2d's `visible` is strict: a card partly hidden counts as not visible, but the
-      // detector may still read it, so a tracked marker may have cams < 2.)
-      const double e = (got.position(f, m) - truth.position(f, *t)).norm();
-      sse += e * e;
-      a.max_mm = std::max(a.max_mm, 1000.0 * e);
-      ++a.tracked;
-      a.eligible_tracked += cams >= 2;
-    }
-  }
-  a.rms_mm = a.tracked ? 1000.0 * std::sqrt(sse / a.tracked) : 0.0;
+  // The scores of `meshsteer eval-markers` (samples/scene/scene_scoring.h, unit-tested there).
+  // truth2d's `visible` is strict: a card partly hidden counts as not visible, but the detector
+  // may still read it, so a tracked value may be one that fewer than 2 cameras see.
+  const RunResult e = RunMeshsteer(dir, "eval-markers --json --scene " + Q(scene) + " --pred " + Q(out));
+  EXPECT_EQ(e.status, 0) << e.err << e.out;
+  if (e.status != 0) return a;
+  const nlohmann::json all = nlohmann::json::parse(e.out).at("all");
+  a.tracked = all.at("values");
+  a.rms_mm = all.at("rms_mm");
+  a.max_mm = all.at("max_mm");
+  a.eligible = all.at("visible_2plus");
+  a.eligible_tracked = all.at("tracked_visible_2plus");
+  EXPECT_EQ(a.tracked, got.CountValid());
   std::printf(
       "%s: 3D RMS %.3f mm (max %.3f mm) over %d tracked; recall %d of %d (%.1f %%) "
       "marker-frames visible in 2+ cameras\n",

@@ -4,6 +4,7 @@
 meshsteer_add_library(meshsteer_scene
   SRCS
     scene_options.cc
+    scene_scoring.cc
     scene_world.cc
     scene_writer.cc
   DEPS meshsteer_creatures meshsteer_render meshsteer_calib meshsteer_marker_formats
@@ -11,6 +12,7 @@ meshsteer_add_library(meshsteer_scene
   PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json)
 
 meshsteer_add_test(scene_options_test SRCS scene_options_test.cc DEPS meshsteer_scene)
+meshsteer_add_test(scene_scoring_test SRCS scene_scoring_test.cc DEPS meshsteer_scene)
 meshsteer_add_test(scene_writer_test SRCS scene_writer_test.cc
                    DEPS meshsteer_scene yaml-cpp opencv_core opencv_videoio)
 
