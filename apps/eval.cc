@@ -180,7 +180,8 @@ int RunEvalMarkers(const EvalMarkersOptions& options, std::ostream& out) {
                           {"truth_values", r.truth_values}};
   };
   nlohmann::json j = {{"frames", s.num_frames}, {"cameras", s.num_cameras}, {"median_mm", s.median_mm},
-                      {"min_side_px", o.min_side_px}, {"wrong_mm", o.wrong_mm}, {"all", row(s.total)}};
+                      {"min_side_px", o.min_side_px}, {"wrong_mm", o.wrong_mm}, {"all", row(s.total)},
+                      {"warning", s.warning}};
   for (const scene::MarkerScoreRow& r : s.markers) j["markers"][r.name] = row(r);
   out << j.dump(2) << "\n";
   return 0;

@@ -284,6 +284,7 @@ int RunRun(const RunCommandOptions& options, std::ostream& out) {
       s << "; " << e.total.tracked_visible_2plus << " of the " << e.total.visible_2plus << " seen by 2+ cameras, "
         << (e.total.visible_2plus ? 100.0 * e.total.tracked_visible_2plus / e.total.visible_2plus : 0.0) << " %";
     s << ")\n";
+    if (!e.warning.empty()) s << "  warning: " << e.warning << "\n";
     marker_errors = s.str();
     out << "   against the true markers:\n" << marker_errors;
   }

@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "calib/rig_io.h"
 #include "core/formats/marker_io.h"
+#include "samples/scene/scene_options.h"
 
 namespace meshsteer::scene {
 namespace {
@@ -111,6 +112,12 @@ MarkerScore ScoreTrackedMarkers(const std::string& scene_dir, const MarkerTrajec
                                                 std::to_string(cameras.size()) + " cameras)");
   }
   MarkerScore score;
+  if (fs::exists(dir / "scene.yaml")) {
+    const SceneOptions o = ReadSceneFile((dir / "scene.yaml").string());
+    if (o.effects.timestamp_jitter_s > 0 || o.effects.drop_probability > 0 || o.effects.max_start_offset_s > 0)
+      score.warning = "the scene has timestamp jitter, start offsets or dropped frames (scene.yaml): its video "
+                      "frames are not markers.csv frames, so these scores are approximate";
+  }
   score.num_frames = pred.num_frames();
   score.num_cameras = static_cast<int>(cameras.size());
   score.total.name = "all";
@@ -165,6 +172,7 @@ std::string FormatMarkerScore(const MarkerScore& score, const MarkerScoreOptions
                 "shortest side >= %g px\n", score.num_frames, score.num_cameras, options.wrong_mm, options.min_side_px);
   out << buf;
   if (score.num_cameras == 0) out << "(the scene has no truth2d/: recall against visibility is not known)\n";
+  if (!score.warning.empty()) out << "warning: " << score.warning << "\n";
   out << "| marker | values | RMS mm | max mm | wrong | recall (2+ cameras) | recall (large in 2+) | values seen by < 2 |\n"
       << "|---|---|---|---|---|---|---|---|\n";
   auto row = [&](const MarkerScoreRow& r) {

@@ -42,6 +42,9 @@ struct MarkerScore {
   int num_frames = 0;
   int num_cameras = 0;  // cameras with 2D truth; 0: no truth2d/, the visibility counts are 0
   double median_mm = 0.0;
+  // Not empty when the scene's frames are not markers.csv frames (scene.yaml: timestamp
+  // jitter, start offsets or dropped frames): the scores are then approximate.
+  std::string warning;
   std::vector<MarkerScoreRow> markers;  // in the prediction's order
   MarkerScoreRow total;                 // name "all"
 };

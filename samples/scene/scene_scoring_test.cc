@@ -99,6 +99,19 @@ TEST_F(SceneScoringTest, CountsRecallAgainstVisibilityAndErrorsAgainstTheTruth) 
   EXPECT_NE(table.find("10 / 15 = 66.7%"), std::string::npos) << table;
 }
 
+TEST_F(SceneScoringTest, ScenesWhoseFramesAreNotMarkerFramesAreFlagged) {
+  MarkerTrajectories pred({"a"}, 10, 30.0);
+  pred.Set(0, 0, truth_.position(0, 0));
+  EXPECT_EQ(ScoreTrackedMarkers(dir_.path().string(), pred).warning, "");
+  std::ofstream(dir_ / "scene.yaml") << "preset: smoke-tiny\n";
+  EXPECT_EQ(ScoreTrackedMarkers(dir_.path().string(), pred).warning, "");
+  std::ofstream(dir_ / "scene.yaml") << "preset: smoke-tiny\neffects: {timestamp_jitter_s: 0.002}\n";
+  const MarkerScore s = ScoreTrackedMarkers(dir_.path().string(), pred);
+  EXPECT_NE(s.warning.find("jitter"), std::string::npos) << s.warning;
+  EXPECT_NE(FormatMarkerScore(s).find("warning: the scene has timestamp jitter"), std::string::npos);
+  EXPECT_EQ(s.total.values, 1);
+}
+
 TEST_F(SceneScoringTest, NoisyPredictionsGiveTheirNoiseBack) {
   std::mt19937 rng(meshsteer::testing::TestSeed());
   std::normal_distribution<double> noise(0.0, 0.001);  // 1 mm per coordinate: sqrt(3) mm RMS
