@@ -1,25 +1,30 @@
 // calib_bench: accuracy of meshsteer's calibration against the OpenCV baseline, as tables
 // (docs/calibration.md quotes its output).
 //
-//   calib_bench synthetic [--frames N] [--radius M] [--cameras N] [--seed S] [--noise PX]
-//                         [--preset NAME | --scene FILE ...]
+//   calib_bench synthetic [--frames N] [--radius M] [--cameras N] [--seed S] [--seeds N]
+//                         [--noise PX] [--preset NAME | --scene FILE ...]
 //       The geometry of the synthetic world's calibration presets (samples/scene: the same
 //       cameras and board motion that `meshsteer synth` renders), with corner detections
 //       replaced by the exact projections + Gaussian noise (PX per coordinate, default 0.3):
 //       clean, 10 % outlier corners, and camera 2 sharing views with camera 1 only. A scene
 //       file (YAML or JSON, as `meshsteer synth --scene` reads) gives other cameras or board
-//       motion; --frames, --radius and --cameras still override it.
+//       motion; --frames, --radius and --cameras still override it. --seeds N runs seeds S,
+//       S + 3, ..., S + 3 (N - 1) (each seed's three cases use seeds s, s + 1, s + 2) and ends
+//       with a table of the means and of how often meshsteer was equal or better than OpenCV,
+//       figure by figure.
 //   calib_bench real DIR
 //       OpenCV's stereo sample (DIR/left01.jpg ... right14.jpg, 9 x 6 corners, 25 mm).
 //   calib_bench rendered SCENE_DIR
 //       A scene folder written by `meshsteer synth` (board.yaml, cam*.avi, rig.yaml):
 //       detection on the rendered videos included, timed.
 #include <Eigen/Geometry>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -167,25 +172,33 @@ void PrintHeader() {
   std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
 }
 
-void RunCase(const std::string& label, const SyntheticCase& sc, const RigOptions& options) {
+// The figures of one table row: RMS px, rot deg, trans mm, centre mm, focal %, rigidity mm.
+using Figures = std::array<double, 6>;
+struct CaseResult {
+  std::optional<Figures> meshsteer, opencv;
+};
+
+CaseResult RunCase(const std::string& label, const SyntheticCase& sc, const RigOptions& options) {
+  CaseResult result;
   const RigSummary s = CalibrateRig(options, sc.board, sc.detections);
   if (!s.success) {
     std::printf("| %s | meshsteer | failed: %s |\n", label.c_str(), s.message.c_str());
-    return;
-  }
-  const Errors e = Compare(sc.truth, s.rig);
-  std::printf("| %s | meshsteer | %.3f | %.4f | %.2f | %.2f | %.3f | %.3f | %d | %.1f |\n", label.c_str(), s.rms_px,
-              e.rot_deg, e.trans_mm, e.centre_mm, e.focal_pct, s.rigidity_rms_mm, s.num_outliers, s.time_s);
-  for (std::size_t c = 0; c < s.cameras.size(); ++c) {
-    const CameraReport& cr = s.cameras[c];
-    std::fprintf(stderr, "  %s: fx 1-sigma %.3f %%, position 1-sigma %.2f mm, %d views in bundle, refined %d, k3 %d\n",
-                 cr.name.c_str(), 100 * cr.stddev[0] / s.rig.cameras[c].camera.fx(), 1000 * cr.position_stddev_m.norm(),
-                 cr.num_views_in_bundle, cr.intrinsics_refined_in_bundle, cr.intrinsics.k3_estimated);
+  } else {
+    const Errors e = Compare(sc.truth, s.rig);
+    std::printf("| %s | meshsteer | %.3f | %.4f | %.2f | %.2f | %.3f | %.3f | %d | %.1f |\n", label.c_str(), s.rms_px,
+                e.rot_deg, e.trans_mm, e.centre_mm, e.focal_pct, s.rigidity_rms_mm, s.num_outliers, s.time_s);
+    result.meshsteer = Figures{s.rms_px, e.rot_deg, e.trans_mm, e.centre_mm, e.focal_pct, s.rigidity_rms_mm};
+    for (std::size_t c = 0; c < s.cameras.size(); ++c) {
+      const CameraReport& cr = s.cameras[c];
+      std::fprintf(stderr, "  %s: fx 1-sigma %.3f %%, position 1-sigma %.2f mm, %d views in bundle, refined %d, k3 %d\n",
+                   cr.name.c_str(), 100 * cr.stddev[0] / s.rig.cameras[c].camera.fx(), 1000 * cr.position_stddev_m.norm(),
+                   cr.num_views_in_bundle, cr.intrinsics_refined_in_bundle, cr.intrinsics.k3_estimated);
+    }
   }
   const OpenCvBaselineSummary b = OpenCvBaseline(sc.board, sc.detections);
   if (!b.success) {
     std::printf("| %s | OpenCV | failed: %s |\n", label.c_str(), b.message.c_str());
-    return;
+    return result;
   }
   const Errors eb = Compare(sc.truth, b.rig);
   double rig_mm, mx;
@@ -195,34 +208,86 @@ void RunCase(const std::string& label, const SyntheticCase& sc, const RigOptions
   for (double r : b.stereo_rms_px) worst_rms = std::max(worst_rms, r);
   std::printf("| %s | OpenCV | %.3f | %.4f | %.2f | %.2f | %.3f | %.3f | - | %.1f |\n", label.c_str(), worst_rms,
               eb.rot_deg, eb.trans_mm, eb.centre_mm, eb.focal_pct, rig_mm, b.time_s);
+  result.opencv = Figures{worst_rms, eb.rot_deg, eb.trans_mm, eb.centre_mm, eb.focal_pct, rig_mm};
   std::fflush(stdout);
+  return result;
 }
 
-int Synthetic(const std::vector<CaseSource>& sources, const Geometry& g, double noise, std::uint32_t seed) {
-  std::printf("Synthetic presets, corner noise %.2f px per coordinate (expected RMS %.3f px), seed %u.\n"
-              "RMS: meshsteer = joint adjustment over inliers; OpenCV = worst stereoCalibrate pair.\n\n",
-              noise, noise * std::sqrt(2.0), seed);
-  PrintHeader();
-  for (const CaseSource& source : sources) {
-    const std::string& preset = source.label;
-    const SyntheticCase clean = MakePresetCase(source, g, noise, 0.0, seed);
-    int views[8] = {0};
-    for (std::size_t c = 0; c < clean.detections.size() && c < 8; ++c) views[c] = clean.detections[c].views.size();
-    std::fprintf(stderr, "%s: views per camera %d %d %d %d\n", preset.c_str(), views[0], views[1], views[2], views[3]);
-    RunCase(preset, clean, RigOptions());
-    RunCase(preset + " 10% outliers", MakePresetCase(source, g, noise, 0.10, seed + 1), RigOptions());
-    // Camera 2 keeps only the frames camera 0 did not see: it shares views with camera 1 only.
-    SyntheticCase chain = MakePresetCase(source, g, noise, 0.0, seed + 2);
-    if (chain.detections.size() >= 3) {
-      std::map<std::int64_t, bool> seen0;
-      for (const ViewDetection& v : chain.detections[0].views) seen0[v.frame_index] = true;
-      std::vector<ViewDetection> keep;
-      for (const ViewDetection& v : chain.detections[2].views)
-        if (!seen0.count(v.frame_index)) keep.push_back(v);
-      chain.detections[2].views = keep;
-      RunCase(preset + " cam2-cam1 only", chain, RigOptions());
+// Over several seeds: per case and figure, the means of meshsteer and OpenCV over the seeds
+// where both succeeded, and in how many of those seeds meshsteer was equal or better.
+void PrintSeedSummary(const std::vector<std::string>& labels,
+                      const std::map<std::string, std::vector<CaseResult>>& results) {
+  std::printf("\nOver %zu seeds: mean meshsteer (mean OpenCV), seeds where meshsteer is equal or better / seeds "
+              "where both succeeded\n\n", results.empty() ? 0 : results.begin()->second.size());
+  std::printf("| case | RMS px | rot deg | trans mm | centre mm | focal %% | rigidity mm | failed: meshsteer / OpenCV |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  const char* formats[6] = {"%.3f (%.3f), %d/%d", "%.4f (%.4f), %d/%d", "%.2f (%.2f), %d/%d",
+                            "%.2f (%.2f), %d/%d", "%.3f (%.3f), %d/%d", "%.3f (%.3f), %d/%d"};
+  for (const std::string& label : labels) {
+    const std::vector<CaseResult>& rs = results.at(label);
+    int both = 0, failed_ms = 0, failed_cv = 0;
+    Figures sum_ms{}, sum_cv{};
+    std::array<int, 6> wins{};
+    for (const CaseResult& r : rs) {
+      failed_ms += !r.meshsteer;
+      failed_cv += !r.opencv;
+      if (!r.meshsteer || !r.opencv) continue;
+      ++both;
+      for (int k = 0; k < 6; ++k) {
+        sum_ms[k] += (*r.meshsteer)[k];
+        sum_cv[k] += (*r.opencv)[k];
+        wins[k] += (*r.meshsteer)[k] <= (*r.opencv)[k];
+      }
+    }
+    std::printf("| %s |", label.c_str());
+    for (int k = 0; k < 6; ++k) {
+      char cell[96];
+      std::snprintf(cell, sizeof cell, formats[k], both ? sum_ms[k] / both : 0.0, both ? sum_cv[k] / both : 0.0,
+                    wins[k], both);
+      std::printf(" %s |", cell);
+    }
+    std::printf(" %d / %d |\n", failed_ms, failed_cv);
+  }
+}
+
+int Synthetic(const std::vector<CaseSource>& sources, const Geometry& g, double noise, std::uint32_t first_seed,
+              int num_seeds) {
+  std::vector<std::string> labels;
+  std::map<std::string, std::vector<CaseResult>> results;
+  auto record = [&](const std::string& label, const CaseResult& r) {
+    if (!results.count(label)) labels.push_back(label);
+    results[label].push_back(r);
+  };
+  for (int n = 0; n < num_seeds; ++n) {
+    // Each seed's three cases draw seeds seed, seed + 1, seed + 2: step by 3.
+    const std::uint32_t seed = first_seed + 3 * static_cast<std::uint32_t>(n);
+    std::printf("%sSynthetic presets, corner noise %.2f px per coordinate (expected RMS %.3f px), seed %u.\n"
+                "RMS: meshsteer = joint adjustment over inliers; OpenCV = worst stereoCalibrate pair.\n\n",
+                n ? "\n" : "", noise, noise * std::sqrt(2.0), seed);
+    PrintHeader();
+    for (const CaseSource& source : sources) {
+      const std::string& preset = source.label;
+      const SyntheticCase clean = MakePresetCase(source, g, noise, 0.0, seed);
+      int views[8] = {0};
+      for (std::size_t c = 0; c < clean.detections.size() && c < 8; ++c) views[c] = clean.detections[c].views.size();
+      std::fprintf(stderr, "%s: views per camera %d %d %d %d\n", preset.c_str(), views[0], views[1], views[2], views[3]);
+      record(preset, RunCase(preset, clean, RigOptions()));
+      record(preset + " 10% outliers",
+             RunCase(preset + " 10% outliers", MakePresetCase(source, g, noise, 0.10, seed + 1), RigOptions()));
+      // Camera 2 keeps only the frames camera 0 did not see: it shares views with camera 1 only.
+      SyntheticCase chain = MakePresetCase(source, g, noise, 0.0, seed + 2);
+      if (chain.detections.size() >= 3) {
+        std::map<std::int64_t, bool> seen0;
+        for (const ViewDetection& v : chain.detections[0].views) seen0[v.frame_index] = true;
+        std::vector<ViewDetection> keep;
+        for (const ViewDetection& v : chain.detections[2].views)
+          if (!seen0.count(v.frame_index)) keep.push_back(v);
+        chain.detections[2].views = keep;
+        record(preset + " cam2-cam1 only", RunCase(preset + " cam2-cam1 only", chain, RigOptions()));
+      }
     }
   }
+  if (num_seeds > 1) PrintSeedSummary(labels, results);
   return 0;
 }
 
@@ -341,12 +406,14 @@ int main(int argc, char** argv) {
       Geometry g;
       double noise = 0.3;
       std::uint32_t seed = 42;
+      int num_seeds = 1;
       for (int i = 2; i + 1 < argc; i += 2) {
         const std::string k = argv[i], v = argv[i + 1];
         if (k == "--frames") g.frames = std::stoi(v);
         else if (k == "--radius") g.radius_m = std::stod(v);
         else if (k == "--cameras") g.num_cameras = std::stoi(v);
         else if (k == "--seed") seed = static_cast<std::uint32_t>(std::stoul(v));
+        else if (k == "--seeds") num_seeds = std::stoi(v);
         else if (k == "--noise") noise = std::stod(v);
         else if (k == "--preset") sources.push_back({v, meshsteer::scene::PresetOptions(v)});
         else if (k == "--scene") sources.push_back({std::filesystem::path(v).stem().string(), meshsteer::scene::ReadSceneFile(v)});
@@ -358,9 +425,10 @@ int main(int argc, char** argv) {
       std::printf("Geometry: %s%s%s\n", g.frames ? ("frames " + std::to_string(g.frames) + " ").c_str() : "preset frames ",
                   g.radius_m > 0 ? ("ring radius " + std::to_string(g.radius_m) + " m ").c_str() : "preset radius ",
                   g.num_cameras ? ("cameras " + std::to_string(g.num_cameras)).c_str() : "preset cameras");
-      return Synthetic(sources, g, noise, seed);
+      if (num_seeds < 1) throw std::invalid_argument("--seeds must be >= 1");
+      return Synthetic(sources, g, noise, seed, num_seeds);
     }
-    std::fprintf(stderr, "usage: calib_bench synthetic [--frames N] [--radius M] [--cameras N] [--seed S] [--noise PX] [--preset NAME | --scene FILE]...\n"
+    std::fprintf(stderr, "usage: calib_bench synthetic [--frames N] [--radius M] [--cameras N] [--seed S] [--seeds N] [--noise PX] [--preset NAME | --scene FILE]...\n"
                          "       calib_bench real DIR | rendered SCENE_DIR\n");
     return 2;
   } catch (const std::exception& e) {
