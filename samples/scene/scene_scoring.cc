@@ -4,13 +4,13 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <sstream>
 
-#include "core/error.h"
 #include "calib/rig_io.h"
+#include "core/error.h"
 #include "core/formats/marker_io.h"
+#include "core/formats/text_lines.h"
 #include "samples/scene/scene_options.h"
 
 namespace meshsteer::scene {
@@ -24,30 +24,24 @@ struct CameraTruth {
 };
 
 CameraTruth ReadTruth2d(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) ThrowInputError(path, "", "cannot open the 2D ground truth");
-  std::string line;
-  if (!std::getline(in, line) || line.rfind("frame,target,point,u,v,visible", 0) != 0)
+  const std::string text = text::ReadTextFile(path);
+  text::LineReader lines(text);
+  std::string_view line;
+  if (!lines.Next(&line) || text::Trim(line) != "frame,target,point,u,v,visible")
     ThrowInputError(path, AtLine(1), "expected the header frame,target,point,u,v,visible");
   CameraTruth truth;
-  std::uint64_t number = 1;
-  while (std::getline(in, line)) {
-    ++number;
-    if (line.empty()) continue;
-    std::stringstream s(line);
-    std::string field[6];
-    int n = 0;
-    while (n < 6 && std::getline(s, field[n], ',')) ++n;
-    char* end = nullptr;
-    const long frame = n == 6 ? std::strtol(field[0].c_str(), &end, 10) : -1;
-    const bool frame_ok = n == 6 && end && *end == '\0' && frame >= 0;
-    const long point = frame_ok ? std::strtol(field[2].c_str(), &end, 10) : -1;
-    const double u = frame_ok ? std::strtod(field[3].c_str(), nullptr) : 0;
-    const double v = frame_ok ? std::strtod(field[4].c_str(), nullptr) : 0;
-    if (!frame_ok || point < 0 || (field[5] != "0" && field[5] != "1") || !std::isfinite(u) || !std::isfinite(v))
-      ThrowInputError(path, AtLine(number), "expected frame,target,point,u,v,visible, found '" + line + "'");
-    if (field[5] == "1")
-      truth.visible[{static_cast<int>(frame), field[1]}][static_cast<int>(point)] = Eigen::Vector2d(u, v);
+  while (lines.Next(&line)) {
+    if (text::IsBlank(line)) continue;
+    const std::vector<std::string_view> cells = text::Split(line, ',');
+    std::int64_t frame = -1, point = -1;
+    double u = 0, v = 0;
+    if (cells.size() != 6 || !text::ParseInt(cells[0], &frame) || frame < 0 || !text::ParseInt(cells[2], &point) ||
+        point < 0 || !text::ParseDouble(cells[3], &u) || !text::ParseDouble(cells[4], &v) ||
+        (cells[5] != "0" && cells[5] != "1"))
+      ThrowInputError(path, AtLine(lines.line_number()),
+                      "expected frame,target,point,u,v,visible, found " + text::Quote(line));
+    if (cells[5] == "1")
+      truth.visible[{static_cast<int>(frame), std::string(cells[1])}][static_cast<int>(point)] = Eigen::Vector2d(u, v);
   }
   return truth;
 }
