@@ -11,9 +11,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
-#include <map>
 #include <regex>
-#include <sstream>
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
@@ -51,7 +49,6 @@ RunResult RunMeshsteer(const fs::path& dir, const std::string& args) {
   return r;
 }
 
-// (frame, marker name) -> visible, from truth2d/camK.csv rows with point 0 (the centre).
 class TrackCommandTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
