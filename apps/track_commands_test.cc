@@ -331,6 +331,7 @@ TEST_F(TrackCommandTest, ColourTakeLabelledLateKeepsABoundedHead) {
                                             << "\noutput:\n  video: png\n  truth2d: false\n";
   RunResult r = RunMeshsteer(dir.path(), "synth --scene " + Q(dir.path() / "colour.yaml") + " -o " + Q(scene));
   ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_FALSE(fs::exists(scene / "truth2d")) << "truth2d: false writes no truth2d folder";
   std::string cameras;
   for (int c = 0; c < 3; ++c) {
     const std::string cam = "cam" + std::to_string(c);

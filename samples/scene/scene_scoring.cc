@@ -92,7 +92,7 @@ MarkerScore ScoreTrackedMarkers(const std::string& scene_dir, const MarkerTrajec
   // truth2d/NAME.csv per camera: the rig's names, else cam0, cam1, ... as far as they go.
   std::vector<CameraTruth> cameras;
   const fs::path truth2d = dir / "truth2d";
-  if (fs::is_directory(truth2d) && !fs::is_empty(truth2d)) {  // (written empty with output.truth2d off)
+  if (fs::is_directory(truth2d) && !fs::is_empty(truth2d)) {  // (scenes of before 2026-12-18 have it empty without truth2d)
     std::vector<std::string> names;
     if (fs::exists(dir / "rig.yaml")) {
       for (const RigCamera& c : ReadRig((dir / "rig.yaml").string()).cameras) names.push_back(c.name);

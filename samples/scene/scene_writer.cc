@@ -778,7 +778,7 @@ SynthSummary WriteScene(const SceneOptions& o, const std::string& out_dir,
     for (std::thread& t : threads) t.join();
     if (error) std::rethrow_exception(error);
 
-    fs::create_directories(tmp / "truth2d");
+    if (o.output.truth2d) fs::create_directories(tmp / "truth2d");
     for (int c = 0; c < nc; ++c) {
       CameraSink& sink = *sinks[c];
       const std::string name = "cam" + std::to_string(c);
