@@ -3,8 +3,10 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -39,6 +41,98 @@ double Median(std::vector<double> v) {
 }
 
 }  // namespace
+
+OccludedSphereFit FitOccludedSphere(const std::vector<Eigen::Vector3d>& rays, double tolerance_rad,
+                                    double min_angle_rad, double max_angle_rad,
+                                    const OccludedSphereOptions& options) {
+  OccludedSphereFit fit;
+  const int n = static_cast<int>(rays.size());
+  if (n < 12 || !(tolerance_rad > 0) || !(max_angle_rad > min_angle_rad)) return fit;
+  auto residual = [&](const Eigen::Vector3d& axis, double angle, const Eigen::Vector3d& r) {
+    return std::acos(std::clamp(axis.dot(r), -1.0, 1.0)) - angle;
+  };
+  // |angle(axis, r) - angle| < tolerance as a test on the dot product (no acos per ray).
+  auto score = [&](const Eigen::Vector3d& axis, double angle, int* inliers, int* outside) {
+    *inliers = *outside = 0;
+    const double inner = std::cos(std::max(0.0, angle - tolerance_rad)), outer = std::cos(angle + tolerance_rad);
+    for (const Eigen::Vector3d& r : rays) {
+      const double c = axis.dot(r);
+      if (c > outer && c < inner) ++*inliers;
+      else if (c <= outer) ++*outside;
+    }
+    return *inliers - 3 * *outside;
+  };
+  // RANSAC over triples of outline rays (a fixed linear congruential sequence: deterministic).
+  // Three points on the unit sphere lie on one circle: the plane through them.
+  std::uint32_t state = 2463534242u;
+  auto next = [&]() {
+    state = state * 1664525u + 1013904223u;
+    return static_cast<int>((state >> 8) % static_cast<std::uint32_t>(n));
+  };
+  Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+  double angle = 0;
+  int best = std::numeric_limits<int>::min();
+  for (int it = 0; it < options.iterations; ++it) {
+    const int i = next(), j = next(), k = next();
+    if (i == j || j == k || i == k) continue;
+    Eigen::Vector3d a = (rays[j] - rays[i]).cross(rays[k] - rays[i]);
+    if (!(a.norm() > 1e-14)) continue;
+    a.normalize();
+    if (a.dot(rays[i]) < 0) a = -a;
+    const double ang = std::acos(std::clamp(a.dot(rays[i]), -1.0, 1.0));
+    if (ang < min_angle_rad || ang > max_angle_rad) continue;
+    int in, out;
+    const int sc = score(a, ang, &in, &out);
+    if (sc > best) {
+      best = sc;
+      axis = a;
+      angle = ang;
+      // Nearly the whole outline on one cone: a whole silhouette (the usual case), no need to
+      // look further.
+      if (in >= 0.9 * n && out == 0) break;
+    }
+  }
+  if (!(angle > 0)) return fit;
+  // Refit the plane of the inliers (total least squares), inliers re-chosen each pass.
+  for (int pass = 0; pass < 6; ++pass) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    std::vector<const Eigen::Vector3d*> in;
+    for (const Eigen::Vector3d& r : rays)
+      if (std::abs(residual(axis, angle, r)) < tolerance_rad) in.push_back(&r);
+    if (in.size() < 6) return fit;
+    for (const Eigen::Vector3d* r : in) mean += *r;
+    mean /= static_cast<double>(in.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const Eigen::Vector3d* r : in) cov += (*r - mean) * (*r - mean).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    Eigen::Vector3d a = eig.eigenvectors().col(0);
+    if (a.dot(mean) < 0) a = -a;
+    const double ang = std::acos(std::clamp(a.dot(mean), -1.0, 1.0));
+    if (!a.allFinite() || !std::isfinite(ang)) return fit;
+    const double change = (a - axis).norm() + std::abs(ang - angle);
+    axis = a;
+    angle = ang;
+    if (change < 1e-9) break;
+  }
+  int in = 0, out = 0;
+  score(axis, angle, &in, &out);
+  // The inliers' extent around the axis, in 10-degree bins.
+  const Eigen::Vector3d u = axis.unitOrthogonal(), v = axis.cross(u);
+  std::array<bool, 36> bins{};
+  for (const Eigen::Vector3d& r : rays) {
+    if (std::abs(residual(axis, angle, r)) >= tolerance_rad) continue;
+    const double t = std::atan2(r.dot(v), r.dot(u)) + M_PI;
+    bins[static_cast<std::size_t>(std::clamp(static_cast<int>(t / (2 * M_PI) * 36), 0, 35))] = true;
+  }
+  fit.axis = axis;
+  fit.angle_rad = angle;
+  fit.arc_deg = 10.0 * static_cast<double>(std::count(bins.begin(), bins.end(), true));
+  fit.inlier_fraction = static_cast<double>(in) / n;
+  fit.outside_fraction = static_cast<double>(out) / n;
+  fit.ok = angle >= min_angle_rad && angle <= max_angle_rad && fit.arc_deg >= options.min_arc_deg &&
+           fit.inlier_fraction >= options.min_inlier_fraction && fit.outside_fraction <= options.max_outside_fraction;
+  return fit;
+}
 
 double SphereSilhouetteOffset(double theta_rad, double alpha_rad) {
   const double s2 = std::sin(alpha_rad) * std::sin(alpha_rad);
@@ -76,6 +170,17 @@ std::string ColourMarkerDetectorOptions::Check() const {
   }
   if (!std::isfinite(max_fringe_area_ratio) || max_fringe_area_ratio < 0 || max_fringe_area_ratio > 1) {
     return "max_fringe_area_ratio must be in [0, 1]";
+  }
+  if (!std::isfinite(max_visible_fraction) || max_visible_fraction < 0 || max_visible_fraction > 1) {
+    return "max_visible_fraction must be in [0, 1]";
+  }
+  const OccludedSphereOptions& oc = occluded_sphere;
+  if (oc.iterations < 1 || !(oc.inlier_tolerance_px > 0) || !(oc.min_radius_px >= 0) ||
+      !(oc.max_radius_ratio >= 1) || !(oc.min_arc_deg >= 0 && oc.min_arc_deg <= 360) ||
+      !(oc.min_inlier_fraction >= 0 && oc.min_inlier_fraction <= 1) ||
+      !(oc.max_outside_fraction >= 0 && oc.max_outside_fraction <= 1)) {
+    return "occluded_sphere: need iterations >= 1, inlier_tolerance_px > 0, min_radius_px >= 0, "
+           "max_radius_ratio >= 1, min_arc_deg in [0, 360], fractions in [0, 1]";
   }
   return "";
 }
@@ -321,6 +426,8 @@ struct ColourMarkerDetector::Impl {
       const double a = 2 * std::sqrt(std::max(lmax - 1.0 / 12, 1e-12));
       const double b = 2 * std::sqrt(std::max(lmin - 1.0 / 12, 1e-12));
       const double fill = sw / (M_PI * a * b);
+      // (The shape gates hold for partly hidden spheres too: letting those that FitOccludedSphere
+      // places pass them gave ghosts and wrong identities on the rendered trot, docs/end-to-end.md.)
       if (roundness < options.min_roundness || fill < options.min_fill) {
         ++result->num_rejected_shape;
         continue;
@@ -329,10 +436,65 @@ struct ColourMarkerDetector::Impl {
       det.colour_id = range.id;
       det.centre_px = c;
       det.area_px = sw;
+      det.radius_px = std::sqrt(sw / M_PI);
       det.roundness = roundness;
-      if (camera && options.perspective_correction) Correct(*camera, &det);
+      if (camera && options.max_visible_fraction > 0 && det.radius_px >= options.occluded_sphere.min_radius_px) {
+        FitPartlyHidden(*camera, comp, x0, y0, area, c, &det);
+        if (det.circle_fit) ++result->num_circle_fits;
+      }
+      if (camera && options.perspective_correction && !det.circle_fit) Correct(*camera, &det);
       result->markers.push_back(det);
     }
+  }
+
+  // A partly hidden sphere (see the header): the silhouette cone on the outline of component
+  // `comp` (roi origin x0, y0; `area` pixels, centroid c). Sets det's centre, radius and
+  // circle_fit when the blob is less than max_visible_fraction of that silhouette.
+  void FitPartlyHidden(const Camera& camera, const cv::Mat& comp, int x0, int y0, int area,
+                       const Eigen::Vector2d& c, ColourMarkerDetection* det) const {
+    std::vector<Eigen::Vector3d> rays;
+    for (int y = 0; y < comp.rows; ++y) {
+      for (int x = 0; x < comp.cols; ++x) {
+        if (!comp.at<std::uint8_t>(y, x)) continue;
+        static constexpr int kDx[4] = {1, -1, 0, 0}, kDy[4] = {0, 0, 1, -1};
+        for (int d = 0; d < 4; ++d) {
+          const int qx = x + kDx[d], qy = y + kDy[d];
+          if (qx >= 0 && qy >= 0 && qx < comp.cols && qy < comp.rows && comp.at<std::uint8_t>(qy, qx)) continue;
+          if (const auto ray = camera.Unproject(Eigen::Vector2d(x0 + x + 0.5 * kDx[d], y0 + y + 0.5 * kDy[d])))
+            rays.push_back(ray->normalized());
+        }
+      }
+    }
+    const OccludedSphereOptions& o = options.occluded_sphere;
+    const double f = camera.fx();
+    const double r_eq = std::sqrt(area / M_PI);
+    const OccludedSphereFit fit =
+        FitOccludedSphere(rays, o.inlier_tolerance_px / f, 0.6 * r_eq / f, o.max_radius_ratio * r_eq / f, o);
+    if (!fit.ok) return;
+    // The silhouette in pixels: the cone's rays projected (a 36-gon), its area by the shoelace.
+    const Eigen::Vector3d u = fit.axis.unitOrthogonal(), v = fit.axis.cross(u);
+    std::vector<Eigen::Vector2d> poly;
+    for (int k = 0; k < 36; ++k) {
+      const double t = 2 * M_PI * k / 36;
+      const auto px = camera.Project(std::cos(fit.angle_rad) * fit.axis +
+                                     std::sin(fit.angle_rad) * (std::cos(t) * u + std::sin(t) * v));
+      if (!px || !px->allFinite()) return;
+      poly.push_back(*px);
+    }
+    double twice_area = 0;
+    for (std::size_t k = 0; k < poly.size(); ++k) {
+      const Eigen::Vector2d& a = poly[k];
+      const Eigen::Vector2d& b = poly[(k + 1) % poly.size()];
+      twice_area += a.x() * b.y() - a.y() * b.x();
+    }
+    const double silhouette_area = 0.5 * std::abs(twice_area);
+    const auto centre = camera.Project(fit.axis);
+    if (!centre || !centre->allFinite() || !(silhouette_area > 0)) return;
+    const double radius = std::sqrt(silhouette_area / M_PI);
+    if (!(area < options.max_visible_fraction * silhouette_area) || !((*centre - c).norm() < radius)) return;
+    det->centre_px = *centre;
+    det->radius_px = radius;
+    det->circle_fit = true;
   }
 
   // Moves a silhouette centroid to the projection of the sphere's centre.
@@ -346,7 +508,7 @@ struct ColourMarkerDetector::Impl {
     if (!camera.Project(*ray, &j)) return;
     const double det_j = std::abs(j.leftCols<2>().determinant());
     if (det_j <= 0) return;
-    const double ab = det->area_px / det_j / M_PI;  // product of the semi-axes, normalised
+    const double ab = det->radius_px * det->radius_px / det_j;  // product of the semi-axes, normalised
     double theta = std::atan(r), s2 = 0;
     for (int it = 0; it < 8; ++it) {
       const double c2 = std::cos(theta) * std::cos(theta);
@@ -423,7 +585,7 @@ FrameObservations ToFrameObservations(const ColourMarkerResult& result, CameraId
   obs.timestamp_s = timestamp_s;
   for (const ColourMarkerDetection& d : result.markers) {
     obs.observations.push_back(
-        Observation2D{MarkerId(d.colour_id), d.centre_px, d.roundness, std::sqrt(d.area_px / M_PI)});
+        Observation2D{MarkerId(d.colour_id), d.centre_px, d.roundness, d.radius_px});
   }
   return obs;
 }

@@ -52,6 +52,41 @@ struct ColourRange {
   std::string Check() const;
 };
 
+// Partly hidden spheres: a sphere whose silhouette is cut by something in front of it (or whose
+// shaded side falls below the colour thresholds) gives a blob that is only part of its
+// silhouette, and the blob's centroid lies towards the visible part, by up to the radius. A
+// sphere's silhouette is seen along a circular cone of rays around the ray to its centre (in
+// pixels an ellipse, elongated radially off the optical axis, and distorted by the lens). The
+// part of the blob's outline that is the sphere's own silhouette lies on that cone; the rest
+// (the occluder's edge, the shaded side's threshold line) lies inside it. FitOccludedSphere
+// finds the cone from the outline's viewing rays: RANSAC over triples of rays (three points on
+// the unit sphere span one circle, the plane through them) for the cone with the most rays on
+// it (within the tolerance) and the fewest outside it, then a total-least-squares plane fit to
+// those rays. Its axis is the ray to the sphere's centre, exactly (no perspective correction).
+struct OccludedSphereOptions {
+  int iterations = 200;
+  double inlier_tolerance_px = 0.75;   // (an angle of this over fx)
+  double min_radius_px = 3.0;          // smaller blobs keep their centroid
+  double max_radius_ratio = 2.5;       // silhouette radius over the blob's equivalent radius
+  double min_arc_deg = 160.0;          // angular extent of the outline points on the cone
+  double min_inlier_fraction = 0.5;    // of the outline points
+  double max_outside_fraction = 0.05;  // outline points outside the cone
+};
+
+struct OccludedSphereFit {
+  bool ok = false;  // the options' conditions hold
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();  // unit ray to the sphere's centre
+  double angle_rad = 0.0;                           // the cone's half angle
+  double arc_deg = 0.0;
+  double inlier_fraction = 0.0, outside_fraction = 0.0;
+};
+
+// rays: unit viewing rays (camera coordinates) of points on a blob's outline; tolerance_rad:
+// the inlier band; cones with a half angle outside [min_angle_rad, max_angle_rad] are not tried.
+OccludedSphereFit FitOccludedSphere(const std::vector<Eigen::Vector3d>& rays, double tolerance_rad,
+                                    double min_angle_rad, double max_angle_rad,
+                                    const OccludedSphereOptions& options = {});
+
 struct ColourMarkerDetectorOptions {
   std::vector<ColourRange> colours;  // at least one
   double min_area_px = 8.0;          // thresholded pixels of a blob
@@ -74,6 +109,12 @@ struct ColourMarkerDetectorOptions {
   // A blob touching the image border is cut by it (a sphere partly outside the image): its
   // centroid is off by up to its radius. Dropped unless false.
   bool drop_clipped = true;
+  // With a camera: a blob less than max_visible_fraction of the silhouette that
+  // FitOccludedSphere finds on its outline (crack points: midpoints between a blob pixel and a
+  // 4-neighbour outside it) is a partly hidden sphere, placed at the cone's axis, its radius
+  // that of the silhouette (0: off).
+  double max_visible_fraction = 0.85;
+  OccludedSphereOptions occluded_sphere;
   std::string Check() const;
 };
 
@@ -83,6 +124,10 @@ struct ColourMarkerDetection {
   double area_px = 0.0;           // coverage-weighted area
   double roundness = 0.0;
   double perspective_offset_px = 0.0;  // size of the correction applied (0 without camera)
+  // The sphere's silhouette radius: that of a disc of the fitted silhouette's area for a partly
+  // hidden sphere (circle_fit), else that of a disc of area_px.
+  double radius_px = 0.0;
+  bool circle_fit = false;
 };
 
 struct ColourMarkerResult {
@@ -91,6 +136,7 @@ struct ColourMarkerResult {
   int num_rejected_shape = 0;
   int num_rejected_fringe = 0;  // touching a larger blob of another colour (see the options)
   int num_rejected_clipped = 0;  // touching the image border
+  int num_circle_fits = 0;       // partly hidden spheres placed by their outline's silhouette cone
   double detect_ms = 0.0;
 };
 
@@ -116,8 +162,7 @@ class ColourMarkerDetector {
 // is at angle theta_rad off the optical axis and whose angular radius is alpha_rad.
 double SphereSilhouetteOffset(double theta_rad, double alpha_rad);
 
-// One Observation2D per blob: marker = colour id, quality = roundness, size_px = the radius of
-// a disc of the blob's area.
+// One Observation2D per blob: marker = colour id, quality = roundness, size_px = radius_px.
 FrameObservations ToFrameObservations(const ColourMarkerResult& result, CameraId camera,
                                       std::int64_t frame_index, double timestamp_s);
 

@@ -86,6 +86,11 @@ SphereReport RunSpheres(const render::RenderOptions& options, int frames, std::u
   return rep;
 }
 
+// The depth (camera z) of a test sphere's centre.
+double centre_cam_z(const RigCamera& rc, const render::SceneMarker& m, double radius_m) {
+  return (rc.cam_from_world * (m.position_in_world_m + radius_m * Eigen::Vector3d::UnitY())).z();
+}
+
 void Print(const char* label, const SphereReport& r) {
   std::printf("[%s] visible %d, found %d, unmatched blobs %d\n  coverage + perspective: %s (max correction %.4f px)\n"
               "  coverage, no camera:    %s\n  binary mask centroid:   %s\n",
@@ -204,6 +209,110 @@ TEST(ColourMarkerDetectorTest, FringesAtAnotherColoursBlobAreDropped) {
   ColourMarkerDetectorOptions bad = o;
   bad.max_fringe_area_ratio = 1.5;
   EXPECT_NE(bad.Check().find("max_fringe_area_ratio"), std::string::npos);
+}
+
+// Partly hidden spheres: a grey card in front of each sphere (halfway to the camera) hides a
+// segment of it from one side, the chord at e = 0.1, 0.3 or 0.5 radii from the centre (44, 31,
+// 20 % of the silhouette hidden). The blob's centroid lies towards the visible part; the
+// silhouette cone fitted on the outline (FitOccludedSphere) puts it back. 12 spheres per camera
+// over the image (3 cameras: pinhole, barrel, pincushion), 3 cm at 1.5-2.5 m.
+TEST(ColourMarkerDetectorTest, PartlyHiddenSpheresPlacedByTheirSilhouette) {
+  render::RenderOptions ro;
+  ro.sphere_radius_m = 0.03;
+  CameraRig rig;
+  rig.cameras = testing::TestCameras();
+  auto renderer = render::Renderer::Create(ro, rig);
+  auto fitting = ColourMarkerDetector::Create(Options());
+  ColourMarkerDetectorOptions no_fit_options = Options();
+  no_fit_options.max_visible_fraction = 0;
+  no_fit_options.min_roundness = 0;  // (the shape gates refuse most of these blobs)
+  no_fit_options.min_fill = 0;
+  auto centroid_only = ColourMarkerDetector::Create(no_fit_options);
+  std::mt19937 rng(meshsteer::testing::TestSeed() + 5);
+  std::uniform_real_distribution<double> u(0, 1);
+  PixelErrorStats fitted, centroid;
+  int visible = 0, fits = 0;
+  int refused_by_shape[3] = {0, 0, 0};  // per hidden fraction: 44, 31, 20 %
+  double worst_radius_ratio = 0;
+  for (int cam = 0; cam < rig.num_cameras(); ++cam) {
+    const RigCamera& rc = rig.cameras[static_cast<std::size_t>(cam)];
+    const Eigen::Matrix3d world_from_cam = rc.cam_from_world.rotation.toRotationMatrix().transpose();
+    const Eigen::Vector3d eye = render::testing::EyeOf(rc);
+    render::Scene scene = render::testing::RandomSphereScene(rc, &rng, ro.sphere_radius_m, 0.5);
+    for (std::size_t k = 0; k < scene.markers.size(); ++k) {
+      const render::SceneMarker& m = scene.markers[k];
+      const Eigen::Vector3d centre_cam = rc.cam_from_world * (m.position_in_world_m + ro.sphere_radius_m * Eigen::Vector3d::UnitY());
+      // The card: in the plane through the camera-side midpoint, perpendicular to the ray;
+      // its edge a chord at e radii from the centre (scaled to the card's depth), across
+      // direction d.
+      const double e = 0.1 + 0.2 * static_cast<double>(k % 3), a = 2 * M_PI * u(rng);
+      const Eigen::Vector3d ray = centre_cam.normalized();
+      const Eigen::Vector3d x_axis = ray.unitOrthogonal(), y_axis = ray.cross(x_axis);
+      const Eigen::Vector3d d = std::cos(a) * x_axis + std::sin(a) * y_axis, t = ray.cross(d);
+      const double depth = 0.5 * centre_cam.norm(), scale = 0.5, r = ro.sphere_radius_m * scale;
+      const Eigen::Vector3d mid = ray * depth;
+      const Eigen::Vector3d corners[4] = {mid + d * (e * r) - t * 0.1, mid + d * (e * r + 0.1) - t * 0.1,
+                                          mid + d * (e * r + 0.1) + t * 0.1, mid + d * (e * r) + t * 0.1};
+      render::SceneMesh card;
+      card.name = "card" + std::to_string(k);
+      card.albedo_rgb = {0.5f, 0.5f, 0.5f};
+      card.vertices_in_world_m.resize(3, 4);
+      for (int c = 0; c < 4; ++c) card.vertices_in_world_m.col(c) = eye + world_from_cam * corners[c];
+      card.triangles.resize(3, 2);
+      card.triangles << 0, 0, 1, 2, 2, 3;
+      scene.meshes.push_back(card);
+    }
+    const render::RenderedFrame frame = renderer->Render(cam, scene, 0);
+    const ColourMarkerResult with_fit = fitting->Detect(View(frame.image), &rc.camera);
+    const ColourMarkerResult without = centroid_only->Detect(View(frame.image), &rc.camera);
+    fits += with_fit.num_circle_fits;
+    EXPECT_EQ(without.num_circle_fits, 0);
+    for (std::size_t k = 0; k < scene.markers.size(); ++k) {
+      const render::PointTruth& truth = frame.truth[k];
+      if (!truth.visible) continue;
+      ++visible;
+      const int colour = static_cast<int>(k % 6);
+      auto nearest = [&](const ColourMarkerResult& res) -> const ColourMarkerDetection* {
+        const ColourMarkerDetection* best = nullptr;
+        for (const ColourMarkerDetection& det : res.markers)
+          if (det.colour_id == colour &&
+              (!best || (det.centre_px - truth.pixel).norm() < (best->centre_px - truth.pixel).norm()))
+            best = &det;
+        return best && (best->centre_px - truth.pixel).norm() < 20.0 ? best : nullptr;
+      };
+      const ColourMarkerDetection* f = nearest(with_fit);
+      const ColourMarkerDetection* c = nearest(without);
+      ASSERT_TRUE(c) << "camera " << cam << " sphere " << k << " not found";
+      if (!f) {  // refused by the shape gates (roundness, fill)
+        ++refused_by_shape[k % 3];
+        continue;
+      }
+      fitted.Add(f->centre_px - truth.pixel);
+      centroid.Add(c->centre_px - truth.pixel);
+      // A whole sphere's silhouette radius there: the fitted radius is that, not the blob's.
+      const double z = centre_cam_z(rc, scene.markers[k], ro.sphere_radius_m);
+      const double whole = rc.camera.fx() * ro.sphere_radius_m / z;
+      EXPECT_TRUE(f->circle_fit) << "camera " << cam << " sphere " << k;
+      worst_radius_ratio = std::max(worst_radius_ratio, std::abs(f->radius_px / whole - 1.0));
+    }
+  }
+  std::printf("[partly hidden spheres] visible %d, circle fits %d, refused by the shape gates (44 / 31 / 20 %% "
+              "hidden) %d / %d / %d, worst radius ratio off by %.3f\n  silhouette fit: %s\n  centroid:       %s\n",
+              visible, fits, refused_by_shape[0], refused_by_shape[1], refused_by_shape[2], worst_radius_ratio,
+              fitted.Text().c_str(), centroid.Text().c_str());
+  // Measured (seed 42): 33 visible; the 11 with 44 % hidden are refused by the shape gates
+  // (which stay: docs/end-to-end.md), the other 22 fitted: max 0.471, mean 0.227 px, bias
+  // (0.073, -0.169) px towards the light (the outline is the colour threshold's, which lies
+  // farther out on the lit side than on the shaded one); their centroids max 7.54, mean 3.75 px.
+  // Radius: within 17 % of f R / z (itself an approximation off the optical axis).
+  EXPECT_GE(visible, 30);
+  EXPECT_EQ(refused_by_shape[1] + refused_by_shape[2], 0);
+  EXPECT_EQ(fits, visible - refused_by_shape[0]);
+  EXPECT_GE(fits, 20);
+  EXPECT_LT(fitted.max, 0.7);
+  EXPECT_LT(fitted.mean(), 0.3);
+  EXPECT_GT(centroid.mean(), 10 * fitted.mean());  // what the fit corrects
+  EXPECT_LT(worst_radius_ratio, 0.25);
 }
 
 TEST(ColourMarkerDetectorTest, SilhouetteOffsetFormula) {

@@ -132,9 +132,13 @@ const Frame& SphereFrame() {
   return f;
 }
 
+// Arg 0: no camera; 1: with the camera (perspective correction and the partly-hidden-sphere
+// fit, which every blob of 3 px radius or more tries); 2: with the camera, fit off.
 void BM_ColourMarkers(benchmark::State& state) {
   const Frame& f = SphereFrame();
-  auto det = ColourMarkerDetector::Create(testing::SphereDetectorOptions());
+  ColourMarkerDetectorOptions options = testing::SphereDetectorOptions();
+  if (state.range(0) == 2) options.max_visible_fraction = 0;
+  auto det = ColourMarkerDetector::Create(options);
   std::size_t found = 0;
   for (auto _ : state) {
     const ColourMarkerResult r = det->Detect(testing::View(f.frame.image), state.range(0) ? &f.camera : nullptr);
@@ -144,7 +148,7 @@ void BM_ColourMarkers(benchmark::State& state) {
   state.counters["markers"] = static_cast<double>(found);
   state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_ColourMarkers)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ColourMarkers)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace meshsteer::detect
