@@ -27,6 +27,7 @@ struct Candidate {
   std::vector<int> blob_of_entry;  // per camera entry: blob index or -1
   std::vector<bool> sliver_of_entry;  // per camera entry: that blob is a sliver
   int views = 0;
+  int whole_views = 0;   // views whose blob is not a sliver
   bool in_gate = false;  // near a tracked marker's predicted position
   double prediction_distance = kInf;  // to the nearest such position (metres)
   double error_px = 0;  // sum of reprojection errors
@@ -345,6 +346,7 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
             c.in_gate = true;
             c.prediction_distance = std::min(c.prediction_distance, d);
           }
+          for (int e = 0; e < entries; ++e) c.whole_views += c.blob_of_entry[e] >= 0 && !c.sliver_of_entry[e];
           // A pair with a sliver only continues a tracked marker: it labels no marker anew.
           if ((sliver_a || sliver_b) && !c.in_gate) {
             ++stats_.slivers;
@@ -356,12 +358,15 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
     }
   }
   stats_.candidates += static_cast<long>(candidates.size());
-  // Most views first; then a point where a tracked marker is expected before one that is not,
-  // the nearest to its prediction first (with two cameras, same-coloured markers near each
-  // other's epipolar lines make ghost points, whose reprojection error can be as low).
+  // Most views first; then a point where a tracked marker is expected before one that is not;
+  // then the one with more whole (not sliver) views: a sliver far off its sphere's centre makes
+  // a point of its own with one whole view, which a tracker that follows it keeps near its
+  // prediction; then the nearest to its prediction (with two cameras, same-coloured markers
+  // near each other's epipolar lines make ghost points, whose reprojection error can be as low).
   std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
     if (a.views != b.views) return a.views > b.views;
     if (a.in_gate != b.in_gate) return a.in_gate;
+    if (a.whole_views != b.whole_views) return a.whole_views > b.whole_views;
     if (a.in_gate && a.prediction_distance != b.prediction_distance)
       return a.prediction_distance < b.prediction_distance;
     return a.error_px / a.views < b.error_px / b.views;

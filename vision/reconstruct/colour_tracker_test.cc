@@ -528,6 +528,58 @@ TEST(ColourTrackerTest, SliversOfSpheresTakeNoPartInPoints) {
   EXPECT_LT(with, 0.001);
 }
 
+// A sliver far off its sphere's centre (6 px, beyond the 3 px that would let it join the two
+// whole views' point) pairs with one whole view into a point of its own, 17 mm off. Between
+// points of as many views, both near the marker's prediction, the one with more whole views is
+// taken first: 0.000 mm RMS (measured; 16.4 mm when the order was views, then nearness to the
+// prediction).
+TEST(ColourTrackerTest, PointOfTwoWholeViewsBeatsAPointWithASliver) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  const Motion motion = MakeMotion(6, 9);
+  const std::vector<int> colours = {0, 1, 2, 3, 4, 5};
+  const double radius = 0.03;
+  ColourTrackerOptions options;
+  options.sphere_radius_m = radius;
+  ColourMarkerTracker tracker(rig, colours, Eigen::Matrix3Xd(), options);
+  double sse = 0, sse_sliver_point = 0;
+  int found = 0;
+  for (int f = 0; f < 30; ++f) {
+    const Eigen::Matrix3Xd truth = motion.At(f / 30.0);
+    std::vector<FrameObservations> per_camera;
+    Eigen::Vector2d sliver_px = Eigen::Vector2d::Zero();
+    for (int c = 0; c < 3; ++c) {
+      FrameObservations obs;
+      obs.camera = CameraId(c);
+      obs.frame_index = f;
+      const RigCamera& rc = rig.camera(CameraId(c));
+      for (int k = 0; k < 6; ++k) {
+        const auto p = rig.Project(CameraId(c), truth.col(k));
+        if (!p) continue;
+        const double whole = rc.camera.fx() * radius / (rc.cam_from_world * truth.col(k)).z();
+        const bool sliver = k == 0 && c == 2 && f >= 10;
+        const Eigen::Vector2d px = *p + (sliver ? Eigen::Vector2d(6.0, 0.0) : Eigen::Vector2d::Zero());
+        if (sliver) sliver_px = px;
+        obs.observations.push_back({MarkerId(colours[k]), px, 1.0, (sliver ? 0.4 : 1.0) * whole});
+      }
+      per_camera.push_back(obs);
+    }
+    const FrameTriangulation out = tracker.Track(per_camera, 1.0 / 30.0);
+    if (f < 10 || !out.markers.valid[0]) continue;
+    ++found;
+    sse += (out.markers.positions_m.col(0) - truth.col(0)).squaredNorm();
+    // Where the sliver and camera 0's whole view would put it.
+    const TriangulationResult r =
+        TriangulatePoint(rig, {{CameraId(0), *rig.Project(CameraId(0), truth.col(0))}, {CameraId(2), sliver_px}});
+    if (r.ok()) sse_sliver_point += (r.x_in_world_m - truth.col(0)).squaredNorm();
+  }
+  const double rms = std::sqrt(sse / std::max(found, 1)), sliver_rms = std::sqrt(sse_sliver_point / 20);
+  std::printf("marker 0, a sliver 6 px off in camera 2 from frame 10: RMS %.3f mm over %d frames "
+              "(the sliver's point with camera 0: %.1f mm)\n", 1000 * rms, found, 1000 * sliver_rms);
+  EXPECT_EQ(found, 20);
+  EXPECT_GT(sliver_rms, 0.005);
+  EXPECT_LT(rms, 0.0005);
+}
+
 TEST(ColourTrackerTest, MarkerSeenByOneCameraStaysMissing) {
   const CameraRig rig = RingRig({0, 120, 240});
   const Motion motion = MakeMotion(6, 10);
