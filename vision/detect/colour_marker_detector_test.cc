@@ -346,6 +346,30 @@ TEST(ColourMarkerDetectorTest, BadInputGivesClearErrors) {
   o = Options();
   o.colours[0].min_saturation = 2;
   EXPECT_FALSE(o.Check().empty());
+  o = Options();
+  o.max_visible_fraction = 1.5;
+  EXPECT_NE(o.Check().find("max_visible_fraction"), std::string::npos);
+  o = Options();
+  o.occluded_sphere.inlier_tolerance_px = std::nan("");
+  EXPECT_NE(o.Check().find("occluded_sphere"), std::string::npos);
+  o = Options();
+  o.occluded_sphere.iterations = 0;
+  EXPECT_NE(o.Check().find("occluded_sphere"), std::string::npos);
+  // The fit itself: too few outline rays, a bad tolerance or angle range, NaN rays: no fit.
+  std::vector<Eigen::Vector3d> rays;
+  for (int k = 0; k < 40; ++k) {
+    const double t = 2 * M_PI * k / 40;
+    rays.push_back(Eigen::Vector3d(0.01 * std::cos(t), 0.01 * std::sin(t), 1.0).normalized());
+  }
+  const OccludedSphereFit circle = FitOccludedSphere(rays, 1e-4, 0.005, 0.02);
+  EXPECT_TRUE(circle.ok);
+  EXPECT_NEAR(circle.angle_rad, std::atan(0.01), 1e-6);
+  EXPECT_NEAR(circle.axis.z(), 1.0, 1e-9);
+  EXPECT_FALSE(FitOccludedSphere({rays.begin(), rays.begin() + 8}, 1e-4, 0.005, 0.02).ok);
+  EXPECT_FALSE(FitOccludedSphere(rays, std::nan(""), 0.005, 0.02).ok);
+  EXPECT_FALSE(FitOccludedSphere(rays, 1e-4, 0.02, 0.005).ok);
+  std::vector<Eigen::Vector3d> bad(40, Eigen::Vector3d::Constant(std::nan("")));
+  EXPECT_FALSE(FitOccludedSphere(bad, 1e-4, 0.005, 0.02).ok);
   auto det = ColourMarkerDetector::Create(Options());
   EXPECT_THROW(det->Detect(ImageView()), InputError);
   std::vector<std::uint8_t> px(32 * 32 * 3, 90);
