@@ -48,17 +48,22 @@ OccludedSphereFit FitOccludedSphere(const std::vector<Eigen::Vector3d>& rays, do
   OccludedSphereFit fit;
   const int n = static_cast<int>(rays.size());
   if (n < 12 || !(tolerance_rad > 0) || !(max_angle_rad > min_angle_rad)) return fit;
-  auto residual = [&](const Eigen::Vector3d& axis, double angle, const Eigen::Vector3d& r) {
-    return std::acos(std::clamp(axis.dot(r), -1.0, 1.0)) - angle;
+  // A ray is on the cone when |angle(axis, r) - angle| < tolerance, tested on the dot product
+  // (no acos per ray): axis . r in (outer, inner); outside the cone when axis . r <= outer.
+  struct Band {
+    double inner, outer;
   };
-  // |angle(axis, r) - angle| < tolerance as a test on the dot product (no acos per ray).
+  auto band = [&](double angle) {
+    return Band{std::cos(std::max(0.0, angle - tolerance_rad)), std::cos(angle + tolerance_rad)};
+  };
+  auto on_cone = [](const Band& b, double c) { return c > b.outer && c < b.inner; };
   auto score = [&](const Eigen::Vector3d& axis, double angle, int* inliers, int* outside) {
     *inliers = *outside = 0;
-    const double inner = std::cos(std::max(0.0, angle - tolerance_rad)), outer = std::cos(angle + tolerance_rad);
+    const Band b = band(angle);
     for (const Eigen::Vector3d& r : rays) {
       const double c = axis.dot(r);
-      if (c > outer && c < inner) ++*inliers;
-      else if (c <= outer) ++*outside;
+      if (on_cone(b, c)) ++*inliers;
+      else if (c <= b.outer) ++*outside;
     }
     return *inliers - 3 * *outside;
   };
@@ -97,8 +102,9 @@ OccludedSphereFit FitOccludedSphere(const std::vector<Eigen::Vector3d>& rays, do
   for (int pass = 0; pass < 6; ++pass) {
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     std::vector<const Eigen::Vector3d*> in;
+    const Band b = band(angle);
     for (const Eigen::Vector3d& r : rays)
-      if (std::abs(residual(axis, angle, r)) < tolerance_rad) in.push_back(&r);
+      if (on_cone(b, axis.dot(r))) in.push_back(&r);
     if (in.size() < 6) return fit;
     for (const Eigen::Vector3d* r : in) mean += *r;
     mean /= static_cast<double>(in.size());
@@ -119,8 +125,9 @@ OccludedSphereFit FitOccludedSphere(const std::vector<Eigen::Vector3d>& rays, do
   // The inliers' extent around the axis, in 10-degree bins.
   const Eigen::Vector3d u = axis.unitOrthogonal(), v = axis.cross(u);
   std::array<bool, 36> bins{};
+  const Band final_band = band(angle);
   for (const Eigen::Vector3d& r : rays) {
-    if (std::abs(residual(axis, angle, r)) >= tolerance_rad) continue;
+    if (!on_cone(final_band, axis.dot(r))) continue;
     const double t = std::atan2(r.dot(v), r.dot(u)) + M_PI;
     bins[static_cast<std::size_t>(std::clamp(static_cast<int>(t / (2 * M_PI) * 36), 0, 35))] = true;
   }

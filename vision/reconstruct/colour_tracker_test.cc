@@ -472,6 +472,35 @@ TEST(ColourTrackerTest, UniqueColoursNeedNoLayout) {
   EXPECT_LT(r.rms_m, 0.0015);
 }
 
+// One frame of blobs of whole spheres of radius_m at `truth` (one per marker, colour
+// colours[k]) in every camera of the rig that sees them, with Gaussian noise of noise_px per
+// coordinate (0: none). Marker 0 in camera 2 is a sliver when sliver_offset_px > 0: 40 % of a
+// whole blob's size, its centroid that far off along x.
+std::vector<FrameObservations> SphereBlobs(const CameraRig& rig, const Eigen::Matrix3Xd& truth,
+                                           const std::vector<int>& colours, double radius_m, int frame,
+                                           double noise_px, std::mt19937* rng, double sliver_offset_px) {
+  std::normal_distribution<double> noise(0.0, noise_px > 0 ? noise_px : 1.0);
+  std::vector<FrameObservations> per_camera;
+  for (int c = 0; c < rig.num_cameras(); ++c) {
+    FrameObservations obs;
+    obs.camera = CameraId(c);
+    obs.frame_index = frame;
+    const RigCamera& rc = rig.camera(CameraId(c));
+    for (int k = 0; k < static_cast<int>(truth.cols()); ++k) {
+      const auto p = rig.Project(CameraId(c), truth.col(k));
+      if (!p) continue;
+      const double whole = rc.camera.fx() * radius_m / (rc.cam_from_world * truth.col(k)).z();
+      const bool sliver = k == 0 && c == 2 && sliver_offset_px > 0;
+      Eigen::Vector2d px = *p;
+      if (noise_px > 0) px += Eigen::Vector2d(noise(*rng), noise(*rng));
+      if (sliver) px.x() += sliver_offset_px;
+      obs.observations.push_back({MarkerId(colours[static_cast<std::size_t>(k)]), px, 1.0, (sliver ? 0.4 : 1.0) * whole});
+    }
+    per_camera.push_back(obs);
+  }
+  return per_camera;
+}
+
 // A sphere mostly hidden in one camera (a sliver of it seen, whose centroid is 2.5 px off the
 // sphere's centre) is known by its size: with the spheres' radius given, the sliver takes no
 // part and the two whole views give the point. Measured (0.1 px noise): marker 0's RMS 4.14 mm
@@ -486,29 +515,12 @@ TEST(ColourTrackerTest, SliversOfSpheresTakeNoPartInPoints) {
     options.sphere_radius_m = sphere_radius_m;
     ColourMarkerTracker tracker(rig, colours, Eigen::Matrix3Xd(), options);
     std::mt19937 rng(5);
-    std::normal_distribution<double> noise(0.0, 0.1);
     double sse = 0;
     int found = 0;
     for (int f = 0; f < 30; ++f) {
       const Eigen::Matrix3Xd truth = motion.At(f / 30.0);
-      std::vector<FrameObservations> per_camera;
-      for (int c = 0; c < 3; ++c) {
-        FrameObservations obs;
-        obs.camera = CameraId(c);
-        obs.frame_index = f;
-        const RigCamera& rc = rig.camera(CameraId(c));
-        for (int k = 0; k < 6; ++k) {
-          const auto p = rig.Project(CameraId(c), truth.col(k));
-          if (!p) continue;
-          const double whole = rc.camera.fx() * radius / (rc.cam_from_world * truth.col(k)).z();
-          const bool sliver = k == 0 && c == 2;
-          const Eigen::Vector2d px = *p + Eigen::Vector2d(noise(rng), noise(rng)) +
-                                     (sliver ? Eigen::Vector2d(2.5, 0.0) : Eigen::Vector2d::Zero());
-          obs.observations.push_back({MarkerId(colours[k]), px, 1.0, (sliver ? 0.4 : 1.0) * whole});
-        }
-        per_camera.push_back(obs);
-      }
-      const FrameTriangulation out = tracker.Track(per_camera, 1.0 / 30.0);
+      const FrameTriangulation out =
+          tracker.Track(SphereBlobs(rig, truth, colours, radius, f, 0.1, &rng, 2.5), 1.0 / 30.0);
       if (!out.markers.valid[0]) continue;
       ++found;
       sse += (out.markers.positions_m.col(0) - truth.col(0)).squaredNorm();
@@ -545,24 +557,11 @@ TEST(ColourTrackerTest, PointOfTwoWholeViewsBeatsAPointWithASliver) {
   int found = 0;
   for (int f = 0; f < 30; ++f) {
     const Eigen::Matrix3Xd truth = motion.At(f / 30.0);
-    std::vector<FrameObservations> per_camera;
-    Eigen::Vector2d sliver_px = Eigen::Vector2d::Zero();
-    for (int c = 0; c < 3; ++c) {
-      FrameObservations obs;
-      obs.camera = CameraId(c);
-      obs.frame_index = f;
-      const RigCamera& rc = rig.camera(CameraId(c));
-      for (int k = 0; k < 6; ++k) {
-        const auto p = rig.Project(CameraId(c), truth.col(k));
-        if (!p) continue;
-        const double whole = rc.camera.fx() * radius / (rc.cam_from_world * truth.col(k)).z();
-        const bool sliver = k == 0 && c == 2 && f >= 10;
-        const Eigen::Vector2d px = *p + (sliver ? Eigen::Vector2d(6.0, 0.0) : Eigen::Vector2d::Zero());
-        if (sliver) sliver_px = px;
-        obs.observations.push_back({MarkerId(colours[k]), px, 1.0, (sliver ? 0.4 : 1.0) * whole});
-      }
-      per_camera.push_back(obs);
-    }
+    const std::vector<FrameObservations> per_camera =
+        SphereBlobs(rig, truth, colours, radius, f, 0.0, nullptr, f >= 10 ? 6.0 : 0.0);
+    Eigen::Vector2d sliver_px = Eigen::Vector2d::Zero();  // marker 0's blob in camera 2
+    for (const Observation2D& o : per_camera[2].observations)
+      if (o.marker == MarkerId(colours[0])) sliver_px = o.pixel_px;
     const FrameTriangulation out = tracker.Track(per_camera, 1.0 / 30.0);
     if (f < 10 || !out.markers.valid[0]) continue;
     ++found;
