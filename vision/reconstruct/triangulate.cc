@@ -21,23 +21,28 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Pixel reprojection residual of one view; the camera is fixed, the point is the parameter.
 struct ReprojectionCost {
-  ReprojectionCost(const RigCamera& camera, const Eigen::Vector2d& observed_px)
+  ReprojectionCost(const RigCamera& camera, const Eigen::Vector2d& observed_px, double inv_sigma)
       : rotation(camera.cam_from_world.rotation.toRotationMatrix()),
         translation(camera.cam_from_world.translation),
         params(camera.camera.params()),
-        observed(observed_px) {}
+        observed(observed_px),
+        inv_sigma(inv_sigma) {}
 
   template <typename T>
   bool operator()(const T* point, T* residual) const {
     const Eigen::Map<const Eigen::Matrix<T, 3, 1>> x_in_world(point);
     const Eigen::Matrix<T, 3, 1> x_in_cam = rotation.cast<T>() * x_in_world + translation.cast<T>();
-    return Camera::PixelResidual(params, x_in_cam, observed, residual);  // false: behind
+    if (!Camera::PixelResidual(params, x_in_cam, observed, residual)) return false;  // behind
+    residual[0] *= inv_sigma;
+    residual[1] *= inv_sigma;
+    return true;
   }
 
   Eigen::Matrix3d rotation;
   Eigen::Vector3d translation;
   Camera::Params params;
   Eigen::Vector2d observed;
+  double inv_sigma;
 };
 
 // Reprojection error in pixels; infinity behind the camera.
@@ -52,6 +57,7 @@ double ReprojectionError(const RigCamera& c, const Eigen::Vector3d& x_in_world,
 struct Views {
   std::vector<const RigCamera*> cameras;                   // per given view
   std::vector<Eigen::Vector2d> pixels;                     // per given view
+  std::vector<double> sigmas;                              // per given view, relative
   std::vector<std::optional<Eigen::Vector2d>> normalised;  // nullopt: not undistortable
 };
 
@@ -89,7 +95,7 @@ Eigen::Vector3d Refine(const Views& v, const std::vector<int>& inliers, const Ei
   ceres::Problem problem;
   for (int k : inliers) {
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 3>(
-                                 new ReprojectionCost(*v.cameras[k], v.pixels[k])),
+                                 new ReprojectionCost(*v.cameras[k], v.pixels[k], 1.0 / v.sigmas[k])),
                              new ceres::HuberLoss(options.huber_loss_px), x);
   }
   ceres::Solver::Options so;
@@ -113,7 +119,9 @@ double MaxRayAngleDeg(const Views& v, const std::vector<int>& inliers, const Eig
     for (std::size_t b = a + 1; b < inliers.size(); ++b) {
       const Rigid3& pb = v.cameras[inliers[b]]->cam_from_world;
       const Eigen::Vector3d rb = x - pb.Inverse().translation;
-      const double c = std::clamp(ra.normalized().dot(rb.normalized()), -1.0, 1.0);
+      // Rays from cameras on opposite sides (angle near 180 deg) fix the depth as badly as
+      // parallel ones: the angle that counts is the one between the lines.
+      const double c = std::abs(std::clamp(ra.normalized().dot(rb.normalized()), -1.0, 1.0));
       best = std::max(best, std::acos(c) * 180.0 / M_PI);
     }
   }
@@ -191,12 +199,17 @@ TriangulationResult TriangulatePoint(const CameraRig& rig, const std::vector<Poi
                           std::to_string(rig.num_cameras()) + " cameras)");
     if (!pv.pixel_px.allFinite())
       ThrowInputError("", "view " + std::to_string(k), "pixel is not finite (NaN or infinity)");
+    if (!(pv.relative_sigma > 0) || !std::isfinite(pv.relative_sigma))
+      ThrowInputError("", "view " + std::to_string(k),
+                      "relative_sigma must be > 0 and finite, found " +
+                          std::to_string(pv.relative_sigma));
     for (int j = 0; j < k; ++j)
       if (views[j].camera == pv.camera)
         ThrowInputError("", "view " + std::to_string(k),
                         "camera " + std::to_string(pv.camera.value) + " is given twice");
     v.cameras.push_back(&rig.camera(pv.camera));
     v.pixels.push_back(pv.pixel_px);
+    v.sigmas.push_back(pv.relative_sigma);
     const std::optional<Eigen::Vector3d> ray = v.cameras.back()->camera.Unproject(pv.pixel_px);
     v.normalised.push_back(ray ? std::optional<Eigen::Vector2d>(ray->head<2>()) : std::nullopt);
   }
@@ -288,24 +301,27 @@ TriangulationResult TriangulatePoint(const CameraRig& rig, const std::vector<Poi
     return r;
   }
 
-  // Gauss-Newton covariance over the inliers.
+  // Gauss-Newton covariance over the inliers, each view weighted by 1 / relative_sigma^2.
   Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
-  double sse = 0.0;
+  double sse = 0.0, weighted_sse = 0.0;
   for (int k : inliers) {
     r.inlier[k] = true;
-    sse += r.reprojection_error_px[k] * r.reprojection_error_px[k];
+    const double e2 = r.reprojection_error_px[k] * r.reprojection_error_px[k];
+    const double w = 1.0 / (v.sigmas[k] * v.sigmas[k]);
+    sse += e2;
+    weighted_sse += w * e2;
     const RigCamera& c = *v.cameras[k];
     Eigen::Matrix<double, 2, 3> d_pixel_d_cam;
     c.camera.Project(c.cam_from_world * *x, &d_pixel_d_cam);
     const Eigen::Matrix<double, 2, 3> j =
         d_pixel_d_cam * c.cam_from_world.rotation.toRotationMatrix();
-    jtj += j.transpose() * j;
+    jtj += w * j.transpose() * j;
   }
   const int m = static_cast<int>(inliers.size());
   r.num_views_used = m;
   r.rms_reprojection_px = std::sqrt(sse / m);
   const double sigma2 = options.pixel_sigma_px > 0 ? options.pixel_sigma_px * options.pixel_sigma_px
-                                                   : sse / static_cast<double>(2 * m - 3);
+                                                   : weighted_sse / static_cast<double>(2 * m - 3);
   const Eigen::FullPivLU<Eigen::Matrix3d> lu(jtj);
   if (lu.isInvertible()) {
     r.covariance_m2 = sigma2 * lu.inverse();

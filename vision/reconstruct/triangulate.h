@@ -40,9 +40,12 @@ struct TriangulationOptions {
   double max_reprojection_error_px = 4.0;
   // Huber loss scale of the refinement (pixels, > 0).
   double huber_loss_px = 2.0;
-  // Smallest angle between the rays of two inlier views (degrees, >= 0); a point whose rays
-  // are nearly parallel has no usable depth.
-  double min_triangulation_angle_deg = 1.0;
+  // Smallest angle between the lines of sight of two inlier views (degrees, >= 0): a point
+  // whose rays are nearly parallel, or nearly opposite (cameras facing each other across the
+  // point), has no usable depth; with an angle of a its depth error is about 1 / sin(a) times
+  // the lateral error. Measured on the rendered colour trots (docs/end-to-end.md): 7 deg
+  // refuses a head marker seen at 175 deg by two cameras (27 mm off), 10 deg costs recall.
+  double min_triangulation_angle_deg = 7.0;
   bool refine = true;       // Ceres refinement (step 4); false = the DLT point
   int max_iterations = 25;  // of the refinement, >= 1
   // Pixel noise for the covariance (pixels); 0 = estimated from the residuals.
@@ -56,13 +59,18 @@ struct TriangulationOptions {
 struct PointView {
   CameraId camera;
   Eigen::Vector2d pixel_px = Eigen::Vector2d::Zero();
+  // This view's pixel noise relative to the others' (> 0, finite): the refinement (step 4)
+  // divides its residual by it, and the covariance (step 5) counts it so. 1 for every view
+  // gives the plain, unweighted estimate. The choice of views (step 3) and the outlier test
+  // stay in pixels.
+  double relative_sigma = 1.0;
 };
 
 enum class TriangulationStatus {
   kSuccess,
   kTooFewViews,      // TriangulateFrame only: seen (unambiguously) by fewer than 2 cameras
   kTooFewInliers,    // fewer than 2 views agree within max_reprojection_error_px
-  kSmallAngle,       // the inlier rays are nearly parallel (min_triangulation_angle_deg)
+  kSmallAngle,       // the inlier rays are nearly parallel or opposite (min_triangulation_angle_deg)
   kUndistortFailed,  // fewer than 2 pixels could be undistorted
   kAmbiguous,        // two different sets of views, equally large, agree on different points
                      // (with 3 views, an outlier consistent with one other view)

@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <random>
@@ -218,6 +219,39 @@ TEST(TriangulateTest, CovarianceMatchesTheErrors) {
   EXPECT_NEAR(sum / n, 3.0, 0.6);
 }
 
+// One view of three much noisier than the others (a partly hidden sphere): given its relative
+// sigma, the refinement weights it down, the error falls against the unweighted estimate, and
+// the covariance stays consistent with the errors.
+TEST(TriangulateTest, RelativeSigmaWeightsANoisyView) {
+  const CameraRig rig = RingRig({20.0, 140.0, 260.0});
+  std::mt19937 rng(testing::TestSeed() + 21);
+  std::normal_distribution<double> noisy(0.0, 1.5);  // 5 x the others' 0.3 px
+  TriangulationOptions o;
+  o.pixel_sigma_px = 0.3;
+  double sum_plain = 0, sum_weighted = 0, mahalanobis = 0;
+  int n = 0;
+  for (Sample s : MakeSamples(rig, 300, 0.3, testing::TestSeed() + 22)) {
+    s.views[1].pixel_px += Eigen::Vector2d(noisy(rng), noisy(rng));
+    const TriangulationResult plain = TriangulatePoint(rig, s.views, o);
+    s.views[1].relative_sigma = std::hypot(1.5, 0.3) / 0.3;
+    const TriangulationResult weighted = TriangulatePoint(rig, s.views, o);
+    if (!plain.ok() || !weighted.ok() || weighted.num_views_used != 3) continue;
+    sum_plain += (plain.x_in_world_m - s.truth).squaredNorm();
+    const Eigen::Vector3d e = weighted.x_in_world_m - s.truth;
+    sum_weighted += e.squaredNorm();
+    mahalanobis += e.dot(weighted.covariance_m2.inverse() * e);
+    // The noisy view is trusted less, so the point is less certain than with all views at 0.3.
+    EXPECT_GT(weighted.uncertainty_m, plain.uncertainty_m);
+    ++n;
+  }
+  ASSERT_GT(n, 250);
+  const double rms_plain = std::sqrt(sum_plain / n) * 1000, rms_weighted = std::sqrt(sum_weighted / n) * 1000;
+  std::printf("one view at 5 x the noise: RMS %.3f mm unweighted, %.3f mm weighted (%d points)\n",
+              rms_plain, rms_weighted, n);
+  EXPECT_LT(rms_weighted, 0.85 * rms_plain);
+  EXPECT_NEAR(mahalanobis / n, 3.0, 0.6);
+}
+
 TEST(TriangulateTest, ExactPixelsGiveTheExactPoint) {
   const CameraRig rig = RingRig({0.0, 45.0, 90.0});
   for (const Sample& s : MakeSamples(rig, 20, 0.0, 5)) {
@@ -242,9 +276,35 @@ TEST(TriangulateTest, BadInputIsAnInputError) {
   std::vector<PointView> twice = s.views;
   twice[2].camera = CameraId(0);
   EXPECT_INPUT_ERROR(TriangulatePoint(rig, twice), "given twice");
+  for (double sigma : {0.0, -1.0, std::nan(""), HUGE_VAL}) {
+    std::vector<PointView> bad_sigma = s.views;
+    bad_sigma[1].relative_sigma = sigma;
+    EXPECT_INPUT_ERROR(TriangulatePoint(rig, bad_sigma), "relative_sigma");
+  }
   TriangulationOptions o;
   o.huber_loss_px = 0;
   EXPECT_INPUT_ERROR(TriangulatePoint(rig, s.views, o), "huber_loss_px");
+}
+
+// Two cameras facing each other across the point see it along nearly one line: the depth
+// between them is not fixed, so the point is refused (kSmallAngle), as for parallel rays.
+TEST(TriangulateTest, OppositeCamerasOnOneLineGiveNoPoint) {
+  const CameraRig rig = RingRig({0.0, 180.0});  // 5 m apart, both 1.5 m high
+  auto views_of = [&](const Eigen::Vector3d& x) {
+    return std::vector<PointView>{{CameraId(0), *rig.Project(CameraId(0), x)},
+                                  {CameraId(1), *rig.Project(CameraId(1), x)}};
+  };
+  const Eigen::Vector3d on_line(0.05, 1.46, 0.2);  // lines of sight 177 deg apart
+  const TriangulationResult r = TriangulatePoint(rig, views_of(on_line));
+  EXPECT_EQ(r.status, TriangulationStatus::kSmallAngle);
+  EXPECT_FALSE(r.ok());
+  TriangulationOptions any_angle;
+  any_angle.min_triangulation_angle_deg = 0;
+  EXPECT_TRUE(TriangulatePoint(rig, views_of(on_line), any_angle).ok());  // exact pixels: fine
+  const Eigen::Vector3d below(0.0, 0.8, 0.0);  // lines of sight 149 deg apart (31 deg)
+  const TriangulationResult ok = TriangulatePoint(rig, views_of(below));
+  ASSERT_TRUE(ok.ok());
+  EXPECT_LT((ok.x_in_world_m - below).norm(), 1e-9);
 }
 
 // Two views that disagree (a wrong identity in one camera) give no point, not a guess.
