@@ -14,6 +14,7 @@ namespace meshsteer::reconstruct {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // One detection of the colour in one camera entry.
 struct Blob {
@@ -26,6 +27,7 @@ struct Blob {
 struct Candidate {
   std::vector<int> blob_of_entry;  // per camera entry: blob index or -1
   std::vector<bool> sliver_of_entry;  // per camera entry: that blob is a sliver
+  std::vector<double> size_ratio_of_entry;  // per camera entry: blob size / a whole sphere's (NaN: unknown)
   int views = 0;
   int whole_views = 0;   // views whose blob is not a sliver
   bool in_gate = false;  // near a tracked marker's predicted position
@@ -122,6 +124,9 @@ std::string ColourTrackerOptions::Check() const {
   if (!(max_acceleration_m_s2 > 0)) return "max_acceleration_m_s2 must be > 0";
   if (!(sphere_radius_m >= 0) || !std::isfinite(sphere_radius_m)) return "sphere_radius_m must be >= 0";
   if (!(min_size_ratio >= 0 && max_size_ratio > min_size_ratio)) return "need 0 <= min_size_ratio < max_size_ratio";
+  if (!(whole_size_ratio >= 0 && whole_size_ratio <= 10)) return "whole_size_ratio must be in [0, 10]";
+  if (!(partial_sigma_per_tenth >= 0 && partial_sigma_per_tenth <= 1000))
+    return "partial_sigma_per_tenth must be in [0, 1000]";
   return triangulation.Check();
 }
 
@@ -284,14 +289,17 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
     }
   }
   const double gate = options_.max_pair_error_px;
-  // A blob too small for a whole sphere at x (seen from camera entry e): a sliver.
-  auto sliver = [&](int e, const Blob& b, const Eigen::Vector3d& x) {
-    if (!(options_.sphere_radius_m > 0) || !(b.size_px > 0)) return false;
+  // A blob's size over a whole sphere's at x, seen from camera entry e (NaN: unknown).
+  auto size_ratio = [&](int e, const Blob& b, const Eigen::Vector3d& x) {
+    if (!(options_.sphere_radius_m > 0) || !(b.size_px > 0)) return kNaN;
     const RigCamera& cam = rig_.camera(per_camera[e].camera);
     const double z = (cam.cam_from_world * x).z();
-    if (!(z > options_.sphere_radius_m)) return false;
-    const double whole = cam.camera.fx() * options_.sphere_radius_m / z;
-    return b.size_px < options_.min_size_ratio * whole || b.size_px > options_.max_size_ratio * whole;
+    if (!(z > options_.sphere_radius_m)) return kNaN;
+    return b.size_px / (cam.camera.fx() * options_.sphere_radius_m / z);
+  };
+  // A blob too small (or large) for a whole sphere: a sliver.
+  auto sliver = [&](double ratio) {
+    return ratio < options_.min_size_ratio || ratio > options_.max_size_ratio;
   };
   std::vector<Candidate> candidates;
   for (int i = 0; i < entries; ++i) {
@@ -308,7 +316,8 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
           const double ea = ReprojectionError(rig_, ci, x, blobs[i][a].px);
           const double eb = ReprojectionError(rig_, cj, x, blobs[j][b].px);
           if (!(ea < gate && eb < gate)) continue;
-          const bool sliver_a = sliver(i, blobs[i][a], x), sliver_b = sliver(j, blobs[j][b], x);
+          const double ratio_a = size_ratio(i, blobs[i][a], x), ratio_b = size_ratio(j, blobs[j][b], x);
+          const bool sliver_a = sliver(ratio_a), sliver_b = sliver(ratio_b);
           if (sliver_a && sliver_b) {  // two slivers: a fringe or a ghost
             ++stats_.slivers;
             continue;
@@ -317,6 +326,9 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
           c.sliver_of_entry.assign(entries, false);
           c.sliver_of_entry[i] = sliver_a;
           c.sliver_of_entry[j] = sliver_b;
+          c.size_ratio_of_entry.assign(entries, kNaN);
+          c.size_ratio_of_entry[i] = ratio_a;
+          c.size_ratio_of_entry[j] = ratio_b;
           c.blob_of_entry.assign(entries, -1);
           c.blob_of_entry[i] = a;
           c.blob_of_entry[j] = b;
@@ -335,7 +347,8 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
             }
             if (best >= 0) {
               c.blob_of_entry[k] = best;
-              c.sliver_of_entry[k] = sliver(k, blobs[k][best], x);
+              c.size_ratio_of_entry[k] = size_ratio(k, blobs[k][best], x);
+              c.sliver_of_entry[k] = sliver(c.size_ratio_of_entry[k]);
               ++c.views;
               c.error_px += best_e;
             }
@@ -389,7 +402,12 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
         ++stats_.slivers;
         continue;
       }
-      views.push_back({per_camera[e].camera, blobs[e][c.blob_of_entry[e]].px});
+      const double ratio = c.size_ratio_of_entry[e];
+      const double sigma =
+          std::isfinite(ratio) && ratio < options_.whole_size_ratio
+              ? 1.0 + options_.partial_sigma_per_tenth * (options_.whole_size_ratio - ratio) / 0.1
+              : 1.0;
+      views.push_back({per_camera[e].camera, blobs[e][c.blob_of_entry[e]].px, sigma});
     }
     TriangulationResult r = TriangulatePoint(rig_, views, options_.triangulation);
     if (!r.ok()) continue;

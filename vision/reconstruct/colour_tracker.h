@@ -88,6 +88,13 @@ struct ColourTrackerOptions {
   double sphere_radius_m = 0.0;
   double min_size_ratio = 0.6;
   double max_size_ratio = 1.6;
+  // Partly hidden spheres count less: with sphere_radius_m known, a view whose size ratio is
+  // below whole_size_ratio enters the triangulation with the relative pixel noise
+  // 1 + partial_sigma_per_tenth * (whole_size_ratio - ratio) / 0.1 (PointView::relative_sigma),
+  // so that two whole views outweigh a partial one (0 = every view counts the same). Measured
+  // on the rendered colour trots (docs/end-to-end.md): 3D RMS 2.77 -> 2.36 mm at 2.6 m.
+  double whole_size_ratio = 0.95;
+  double partial_sigma_per_tenth = 3.0;
   TriangulationOptions triangulation;
   std::string Check() const;         // empty if valid, else what is wrong
 };

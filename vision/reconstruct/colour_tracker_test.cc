@@ -474,11 +474,12 @@ TEST(ColourTrackerTest, UniqueColoursNeedNoLayout) {
 
 // One frame of blobs of whole spheres of radius_m at `truth` (one per marker, colour
 // colours[k]) in every camera of the rig that sees them, with Gaussian noise of noise_px per
-// coordinate (0: none). Marker 0 in camera 2 is a sliver when sliver_offset_px > 0: 40 % of a
-// whole blob's size, its centroid that far off along x.
+// coordinate (0: none). Marker 0 in camera 2 is a sliver when sliver_offset_px > 0: sliver_size
+// of a whole blob's size (40 % by default), its centroid that far off along x.
 std::vector<FrameObservations> SphereBlobs(const CameraRig& rig, const Eigen::Matrix3Xd& truth,
                                            const std::vector<int>& colours, double radius_m, int frame,
-                                           double noise_px, std::mt19937* rng, double sliver_offset_px) {
+                                           double noise_px, std::mt19937* rng, double sliver_offset_px,
+                                           double sliver_size = 0.4) {
   std::normal_distribution<double> noise(0.0, noise_px > 0 ? noise_px : 1.0);
   std::vector<FrameObservations> per_camera;
   for (int c = 0; c < rig.num_cameras(); ++c) {
@@ -494,7 +495,7 @@ std::vector<FrameObservations> SphereBlobs(const CameraRig& rig, const Eigen::Ma
       Eigen::Vector2d px = *p;
       if (noise_px > 0) px += Eigen::Vector2d(noise(*rng), noise(*rng));
       if (sliver) px.x() += sliver_offset_px;
-      obs.observations.push_back({MarkerId(colours[static_cast<std::size_t>(k)]), px, 1.0, (sliver ? 0.4 : 1.0) * whole});
+      obs.observations.push_back({MarkerId(colours[static_cast<std::size_t>(k)]), px, 1.0, (sliver ? sliver_size : 1.0) * whole});
     }
     per_camera.push_back(obs);
   }
@@ -577,6 +578,48 @@ TEST(ColourTrackerTest, PointOfTwoWholeViewsBeatsAPointWithASliver) {
   EXPECT_EQ(found, 20);
   EXPECT_GT(sliver_rms, 0.005);
   EXPECT_LT(rms, 0.0005);
+}
+
+// A sphere partly hidden in one camera, not a sliver (75 % of a whole blob's size, its
+// centroid 2 px off): it takes part in the point, but as a noisier view
+// (partial_sigma_per_tenth), so the two whole views decide where the point is.
+TEST(ColourTrackerTest, PartlyHiddenViewCountsLessThanWholeViews) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  const Motion motion = MakeMotion(6, 9);
+  const std::vector<int> colours = {0, 1, 2, 3, 4, 5};
+  const double radius = 0.03;
+  auto run = [&](double partial_sigma_per_tenth) {
+    ColourTrackerOptions options;
+    options.sphere_radius_m = radius;
+    options.partial_sigma_per_tenth = partial_sigma_per_tenth;
+    ColourMarkerTracker tracker(rig, colours, Eigen::Matrix3Xd(), options);
+    std::mt19937 rng(7);
+    double sse = 0;
+    int found = 0, three_views = 0;
+    for (int f = 0; f < 30; ++f) {
+      const Eigen::Matrix3Xd truth = motion.At(f / 30.0);
+      const FrameTriangulation out = tracker.Track(
+          SphereBlobs(rig, truth, colours, radius, f, 0.1, &rng, 2.0, 0.75), 1.0 / 30.0);
+      if (!out.markers.valid[0]) continue;
+      ++found;
+      three_views += out.points[0].num_views_used == 3;
+      sse += (out.markers.positions_m.col(0) - truth.col(0)).squaredNorm();
+    }
+    EXPECT_EQ(found, 30);
+    EXPECT_EQ(three_views, 30);  // the partial view is used, not dropped
+    return std::sqrt(sse / std::max(found, 1));
+  };
+  const double equal = run(0.0), weighted = run(ColourTrackerOptions().partial_sigma_per_tenth);
+  std::printf("marker 0 partly hidden in camera 2 (75 %% of its size, 2 px off): RMS %.3f mm with "
+              "every view equal, %.3f mm with the partial view counting less\n",
+              1000 * equal, 1000 * weighted);
+  EXPECT_LT(weighted, 0.5 * equal);
+  ColourTrackerOptions bad;
+  bad.partial_sigma_per_tenth = -1;
+  EXPECT_NE(bad.Check().find("partial_sigma_per_tenth"), std::string::npos);
+  bad = ColourTrackerOptions();
+  bad.whole_size_ratio = std::nan("");
+  EXPECT_NE(bad.Check().find("whole_size_ratio"), std::string::npos);
 }
 
 TEST(ColourTrackerTest, MarkerSeenByOneCameraStaysMissing) {
