@@ -269,9 +269,10 @@ struct ColourMarkerDetector::Impl {
       }
       const int left = origin.x + stats.at<int>(k, cv::CC_STAT_LEFT);
       const int top = origin.y + stats.at<int>(k, cv::CC_STAT_TOP);
-      if (options.drop_clipped &&
-          (left <= 0 || top <= 0 || left + stats.at<int>(k, cv::CC_STAT_WIDTH) >= bgr.cols ||
-           top + stats.at<int>(k, cv::CC_STAT_HEIGHT) >= bgr.rows)) {
+      const bool clipped = left <= 0 || top <= 0 || left + stats.at<int>(k, cv::CC_STAT_WIDTH) >= bgr.cols ||
+                           top + stats.at<int>(k, cv::CC_STAT_HEIGHT) >= bgr.rows;
+      const bool fit_on = camera && options.max_visible_fraction > 0;
+      if (options.drop_clipped && clipped && !fit_on) {
         ++result->num_rejected_clipped;  // cut by the image border: its centroid is off
         continue;
       }
@@ -435,7 +436,8 @@ struct ColourMarkerDetector::Impl {
       const double fill = sw / (M_PI * a * b);
       // (The shape gates hold for partly hidden spheres too: letting those that FitOccludedSphere
       // places pass them gave ghosts and wrong identities on the rendered trot, docs/end-to-end.md.)
-      if (roundness < options.min_roundness || fill < options.min_fill) {
+      const bool clipped_to_fit = options.drop_clipped && clipped;  // kept only if the fit places it
+      if (!clipped_to_fit && (roundness < options.min_roundness || fill < options.min_fill)) {
         ++result->num_rejected_shape;
         continue;
       }
@@ -445,9 +447,13 @@ struct ColourMarkerDetector::Impl {
       det.area_px = sw;
       det.radius_px = std::sqrt(sw / M_PI);
       det.roundness = roundness;
-      if (camera && options.max_visible_fraction > 0 && det.radius_px >= options.occluded_sphere.min_radius_px) {
-        FitPartlyHidden(*camera, comp, x0, y0, area, c, &det);
+      if (fit_on && det.radius_px >= options.occluded_sphere.min_radius_px) {
+        FitPartlyHidden(*camera, comp, x0, y0, bgr.cols, bgr.rows, clipped, area, c, &det);
         if (det.circle_fit) ++result->num_circle_fits;
+      }
+      if (clipped_to_fit && !det.circle_fit) {
+        ++result->num_rejected_clipped;
+        continue;
       }
       if (camera && options.perspective_correction && !det.circle_fit) Correct(*camera, &det);
       result->markers.push_back(det);
@@ -455,10 +461,12 @@ struct ColourMarkerDetector::Impl {
   }
 
   // A partly hidden sphere (see the header): the silhouette cone on the outline of component
-  // `comp` (roi origin x0, y0; `area` pixels, centroid c). Sets det's centre, radius and
-  // circle_fit when the blob is less than max_visible_fraction of that silhouette.
-  void FitPartlyHidden(const Camera& camera, const cv::Mat& comp, int x0, int y0, int area,
-                       const Eigen::Vector2d& c, ColourMarkerDetection* det) const {
+  // `comp` (roi origin x0, y0; `area` pixels, centroid c; outline points on the image border
+  // left out). Sets det's centre, radius and circle_fit when the blob is less than
+  // max_visible_fraction of that silhouette, or cut by the image border (`clipped`).
+  void FitPartlyHidden(const Camera& camera, const cv::Mat& comp, int x0, int y0, int image_cols,
+                       int image_rows, bool clipped, int area, const Eigen::Vector2d& c,
+                       ColourMarkerDetection* det) const {
     std::vector<Eigen::Vector3d> rays;
     for (int y = 0; y < comp.rows; ++y) {
       for (int x = 0; x < comp.cols; ++x) {
@@ -467,6 +475,8 @@ struct ColourMarkerDetector::Impl {
         for (int d = 0; d < 4; ++d) {
           const int qx = x + kDx[d], qy = y + kDy[d];
           if (qx >= 0 && qy >= 0 && qx < comp.cols && qy < comp.rows && comp.at<std::uint8_t>(qy, qx)) continue;
+          // The image border cuts the blob there: no silhouette point.
+          if (x0 + qx < 0 || y0 + qy < 0 || x0 + qx >= image_cols || y0 + qy >= image_rows) continue;
           if (const auto ray = camera.Unproject(Eigen::Vector2d(x0 + x + 0.5 * kDx[d], y0 + y + 0.5 * kDy[d])))
             rays.push_back(ray->normalized());
         }
@@ -498,7 +508,9 @@ struct ColourMarkerDetector::Impl {
     const auto centre = camera.Project(fit.axis);
     if (!centre || !centre->allFinite() || !(silhouette_area > 0)) return;
     const double radius = std::sqrt(silhouette_area / M_PI);
-    if (!(area < options.max_visible_fraction * silhouette_area) || !((*centre - c).norm() < radius)) return;
+    // (A blob cut by the image border is placed by the fit however much of it is seen.)
+    if (!(clipped || area < options.max_visible_fraction * silhouette_area) || !((*centre - c).norm() < radius))
+      return;
     det->centre_px = *centre;
     det->radius_px = radius;
     det->circle_fit = true;

@@ -107,7 +107,9 @@ struct ColourMarkerDetectorOptions {
   // hidden behind another one is dropped too (its centroid would be that of a sliver).
   double max_fringe_area_ratio = 0.5;
   // A blob touching the image border is cut by it (a sphere partly outside the image): its
-  // centroid is off by up to its radius. Dropped unless false.
+  // centroid is off by up to its radius. Dropped unless false; with a camera and the fit below
+  // on, it is kept when its outline off the border lies on a sphere's silhouette cone (placed
+  // there, circle_fit; the shape gates do not apply to it, the cut makes it unround).
   bool drop_clipped = true;
   // With a camera: a blob less than max_visible_fraction of the silhouette that
   // FitOccludedSphere finds on its outline (crack points: midpoints between a blob pixel and a

@@ -315,6 +315,101 @@ TEST(ColourMarkerDetectorTest, PartlyHiddenSpheresPlacedByTheirSilhouette) {
   EXPECT_LT(worst_radius_ratio, 0.25);
 }
 
+// Spheres cut by the image border (centres from 0.4 radii outside to 0.6 radii inside, along
+// all four sides) under the three test cameras: their outline off the border lies on the
+// silhouette cone, so with a camera they are placed by it; without the fit they are dropped
+// (their centroids are pixels off).
+TEST(ColourMarkerDetectorTest, SpheresCutByTheImageBorderPlacedByTheirSilhouette) {
+  render::RenderOptions ro;
+  ro.sphere_radius_m = 0.03;
+  CameraRig rig;
+  rig.cameras = testing::TestCameras();
+  auto renderer = render::Renderer::Create(ro, rig);
+  auto fitting = ColourMarkerDetector::Create(Options());
+  ColourMarkerDetectorOptions no_fit = Options();
+  no_fit.max_visible_fraction = 0;
+  auto dropping = ColourMarkerDetector::Create(no_fit);
+  no_fit.drop_clipped = false;
+  no_fit.min_roundness = 0;
+  no_fit.min_fill = 0;
+  auto centroid_only = ColourMarkerDetector::Create(no_fit);
+  std::mt19937 rng(meshsteer::testing::TestSeed() + 6);
+  std::uniform_real_distribution<double> u(0, 1);
+  PixelErrorStats fitted, centroid;
+  int spheres = 0, placed = 0, dropped_without_fit_found = 0, false_positives = 0;
+  for (int cam = 0; cam < rig.num_cameras(); ++cam) {
+    const RigCamera& rc = rig.cameras[static_cast<std::size_t>(cam)];
+    const double w = rc.camera.width_px(), h = rc.camera.height_px();
+    const Eigen::Matrix3d world_from_cam = rc.cam_from_world.rotation.toRotationMatrix().transpose();
+    const Eigen::Vector3d eye = render::testing::EyeOf(rc);
+    render::Scene scene;
+    for (int k = 0; k < 12; ++k) {
+      const double depth = 1.2 + 1.2 * u(rng);
+      const double r_px = rc.camera.fx() * ro.sphere_radius_m / depth;
+      const double inside = (-0.4 + 1.0 * u(rng)) * r_px;  // centre's distance inside the border
+      const double along = 0.15 + 0.7 * u(rng);
+      Eigen::Vector2d px;
+      switch (k % 4) {
+        case 0: px = {along * w, -0.5 + inside}; break;
+        case 1: px = {along * w, h - 0.5 - inside}; break;
+        case 2: px = {-0.5 + inside, along * h}; break;
+        default: px = {w - 0.5 - inside, along * h}; break;
+      }
+      const auto ray = rc.camera.Unproject(px);
+      ASSERT_TRUE(ray);
+      render::SceneMarker m;
+      m.name = "s" + std::to_string(k);
+      m.style = render::MarkerStyle::kSphere;
+      m.colour_rgb = render::testing::SphereColours()[static_cast<std::size_t>(k % 6)];
+      m.normal_in_world = Eigen::Vector3d::UnitY();
+      m.position_in_world_m = eye + world_from_cam * (*ray * depth) - ro.sphere_radius_m * Eigen::Vector3d::UnitY();
+      scene.markers.push_back(m);
+    }
+    const render::RenderedFrame frame = renderer->Render(cam, scene, 0);
+    const ColourMarkerResult with_fit = fitting->Detect(View(frame.image), &rc.camera);
+    const ColourMarkerResult without = dropping->Detect(View(frame.image), &rc.camera);
+    const ColourMarkerResult centroids = centroid_only->Detect(View(frame.image), &rc.camera);
+    EXPECT_EQ(without.num_circle_fits, 0);
+    std::vector<char> used(with_fit.markers.size(), 0);
+    for (std::size_t k = 0; k < scene.markers.size(); ++k) {
+      const Eigen::Vector2d truth = frame.truth[k].pixel;
+      ASSERT_TRUE(truth.allFinite());
+      ++spheres;
+      const int colour = static_cast<int>(k % 6);
+      auto nearest = [&](const ColourMarkerResult& res, std::size_t* index) -> const ColourMarkerDetection* {
+        const ColourMarkerDetection* best = nullptr;
+        for (std::size_t j = 0; j < res.markers.size(); ++j) {
+          const ColourMarkerDetection& det = res.markers[j];
+          if (det.colour_id == colour && (!best || (det.centre_px - truth).norm() < (best->centre_px - truth).norm())) {
+            best = &det;
+            if (index) *index = j;
+          }
+        }
+        return best && (best->centre_px - truth).norm() < 20.0 ? best : nullptr;
+      };
+      dropped_without_fit_found += nearest(without, nullptr) != nullptr;
+      if (const ColourMarkerDetection* c = nearest(centroids, nullptr)) centroid.Add(c->centre_px - truth);
+      std::size_t index = 0;
+      const ColourMarkerDetection* f = nearest(with_fit, &index);
+      if (!f) continue;
+      used[index] = 1;
+      EXPECT_TRUE(f->circle_fit) << "camera " << cam << " sphere " << k;
+      ++placed;
+      fitted.Add(f->centre_px - truth);
+    }
+    for (char u8 : used) false_positives += !u8;
+  }
+  std::printf("[spheres cut by the border] %d spheres, placed %d (without the fit %d)\n  silhouette fit: %s\n"
+              "  centroid:       %s\n", spheres, placed, dropped_without_fit_found, fitted.Text().c_str(),
+              centroid.Text().c_str());
+  EXPECT_EQ(dropped_without_fit_found, 0);
+  EXPECT_EQ(false_positives, 0);
+  EXPECT_GE(placed, spheres * 3 / 4);
+  EXPECT_LT(fitted.max, 0.8);
+  EXPECT_LT(fitted.mean(), 0.35);
+  EXPECT_GT(centroid.mean(), 5 * fitted.mean());
+}
+
 TEST(ColourMarkerDetectorTest, SilhouetteOffsetFormula) {
   EXPECT_DOUBLE_EQ(SphereSilhouetteOffset(0.0, 0.02), 0.0);
   // Against the definition: mid of tan(theta +- alpha) minus tan(theta).
