@@ -138,7 +138,7 @@ MarkerScore ScoreTrackedMarkers(const std::string& scene_dir, const MarkerTrajec
       r.large_2plus += large >= 2;
       r.tracked_large_2plus += large >= 2 && tracked;
       if (!tracked) continue;
-      r.tracked_not_visible += seen < 2;
+      if (!cameras.empty()) r.tracked_not_visible += seen < 2;  // (unknown without truth2d)
       if (!truth.valid(f, *t)) continue;
       const double e = 1000.0 * (pred.position(f, m) - truth.position(f, *t)).norm();
       ++r.values;
@@ -170,10 +170,11 @@ std::string FormatMarkerScore(const MarkerScore& score, const MarkerScoreOptions
   out << "| marker | values | RMS mm | max mm | wrong | recall (2+ cameras) | recall (large in 2+) | values seen by < 2 |\n"
       << "|---|---|---|---|---|---|---|---|\n";
   auto row = [&](const MarkerScoreRow& r) {
-    std::snprintf(buf, sizeof buf, "| %s | %d | %.3f | %.2f | %d | %d / %d = %s | %d / %d = %s | %d |\n", r.name.c_str(),
+    const std::string not_visible = score.num_cameras ? std::to_string(r.tracked_not_visible) : "-";
+    std::snprintf(buf, sizeof buf, "| %s | %d | %.3f | %.2f | %d | %d / %d = %s | %d / %d = %s | %s |\n", r.name.c_str(),
                   r.values, r.rms_mm, r.max_mm, r.wrong, r.tracked_visible_2plus, r.visible_2plus,
                   Percent(r.tracked_visible_2plus, r.visible_2plus).c_str(), r.tracked_large_2plus, r.large_2plus,
-                  Percent(r.tracked_large_2plus, r.large_2plus).c_str(), r.tracked_not_visible);
+                  Percent(r.tracked_large_2plus, r.large_2plus).c_str(), not_visible.c_str());
     out << buf;
   };
   for (const MarkerScoreRow& r : score.markers) row(r);

@@ -34,7 +34,7 @@ struct MarkerScoreRow {
   int tracked_visible_2plus = 0;
   int large_2plus = 0;       // marker-frames with large views in 2+ cameras (tags)
   int tracked_large_2plus = 0;
-  int tracked_not_visible = 0;  // values where fewer than 2 cameras see the centre
+  int tracked_not_visible = 0;  // values where fewer than 2 cameras see the centre (0 without truth2d)
   int truth_values = 0;         // marker-frames in markers.csv, hidden ones included
 };
 

@@ -157,7 +157,10 @@ TEST_F(SceneScoringTest, BadScenesAndPredictionsGetClearErrors) {
   EXPECT_EQ(s.total.values, 1);
   EXPECT_NEAR(s.total.rms_mm, 2.0, 1e-9);
   EXPECT_EQ(s.total.visible_2plus, 0);
-  EXPECT_NE(FormatMarkerScore(s).find("no truth2d"), std::string::npos);
+  EXPECT_EQ(s.total.tracked_not_visible, 0);  // unknown, not "seen by fewer than 2"
+  const std::string text = FormatMarkerScore(s);
+  EXPECT_NE(text.find("no truth2d"), std::string::npos);
+  EXPECT_NE(text.find("| all | 1 | 2.000 | 2.00 | 0 | 0 / 0 = - | 0 / 0 = - | - |"), std::string::npos) << text;
   std::filesystem::remove(dir_ / "markers.csv");
   EXPECT_NE(message(MarkerTrajectories({"a"}, 10, 30.0)).find("creature scene"), std::string::npos);
 }
