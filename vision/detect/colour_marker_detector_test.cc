@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <memory>
 #include <random>
 
 #include "core/error.h"
@@ -21,6 +22,35 @@ using ::meshsteer::testing::PixelErrorStats;
 using testing::View;
 
 ColourMarkerDetectorOptions Options() { return testing::SphereDetectorOptions(); }
+
+// The detection of `colour` nearest to `truth` if within `within_px` (its index in *index).
+const ColourMarkerDetection* Nearest(const ColourMarkerResult& result, int colour, const Eigen::Vector2d& truth,
+                                     double within_px, std::size_t* index = nullptr) {
+  const ColourMarkerDetection* best = nullptr;
+  for (std::size_t j = 0; j < result.markers.size(); ++j) {
+    const ColourMarkerDetection& d = result.markers[j];
+    if (d.colour_id != colour) continue;
+    if (!best || (d.centre_px - truth).norm() < (best->centre_px - truth).norm()) {
+      best = &d;
+      if (index) *index = j;
+    }
+  }
+  return best && (best->centre_px - truth).norm() < within_px ? best : nullptr;
+}
+
+// The three test cameras (pinhole, strong barrel, pincushion) and a renderer of 3 cm spheres.
+struct SphereFitRig {
+  render::RenderOptions ro;
+  CameraRig rig;
+  std::unique_ptr<render::Renderer> renderer;
+};
+SphereFitRig MakeSphereFitRig() {
+  SphereFitRig r;
+  r.ro.sphere_radius_m = 0.03;
+  r.rig.cameras = testing::TestCameras();
+  r.renderer = render::Renderer::Create(r.ro, r.rig);
+  return r;
+}
 
 struct SphereReport {
   ::meshsteer::testing::PixelErrorStats camera, plain, binary;
@@ -53,20 +83,8 @@ SphereReport RunSpheres(const render::RenderOptions& options, int frames, std::u
         if (!t.visible) continue;
         ++rep.visible;
         const int colour = static_cast<int>(k % 6);
-        auto nearest = [&](const ColourMarkerResult& r, std::size_t* index) -> const ColourMarkerDetection* {
-          const ColourMarkerDetection* best = nullptr;
-          for (std::size_t j = 0; j < r.markers.size(); ++j) {
-            const ColourMarkerDetection& d = r.markers[j];
-            if (d.colour_id != colour) continue;
-            if (!best || (d.centre_px - t.pixel).norm() < (best->centre_px - t.pixel).norm()) {
-              best = &d;
-              if (index) *index = j;
-            }
-          }
-          return best && (best->centre_px - t.pixel).norm() < 3.0 ? best : nullptr;
-        };
         std::size_t index = 0;
-        const ColourMarkerDetection* d = nearest(rc_res, &index);
+        const ColourMarkerDetection* d = Nearest(rc_res, colour, t.pixel, 3.0, &index);
         if (!d) continue;
         used[index] = 1;
         ++rep.found;
@@ -77,8 +95,8 @@ SphereReport RunSpheres(const render::RenderOptions& options, int frames, std::u
                       d->centre_px.y() - t.pixel.y());
         }
         rep.max_offset = std::max(rep.max_offset, d->perspective_offset_px);
-        if (const auto* p = nearest(plain_res, nullptr)) rep.plain.Add(p->centre_px - t.pixel);
-        if (const auto* b = nearest(bin_res, nullptr)) rep.binary.Add(b->centre_px - t.pixel);
+        if (const auto* p = Nearest(plain_res, colour, t.pixel, 3.0)) rep.plain.Add(p->centre_px - t.pixel);
+        if (const auto* b = Nearest(bin_res, colour, t.pixel, 3.0)) rep.binary.Add(b->centre_px - t.pixel);
       }
       for (char u8 : used) rep.false_positives += !u8;
     }
@@ -217,11 +235,9 @@ TEST(ColourMarkerDetectorTest, FringesAtAnotherColoursBlobAreDropped) {
 // silhouette cone fitted on the outline (FitOccludedSphere) puts it back. 12 spheres per camera
 // over the image (3 cameras: pinhole, barrel, pincushion), 3 cm at 1.5-2.5 m.
 TEST(ColourMarkerDetectorTest, PartlyHiddenSpheresPlacedByTheirSilhouette) {
-  render::RenderOptions ro;
-  ro.sphere_radius_m = 0.03;
-  CameraRig rig;
-  rig.cameras = testing::TestCameras();
-  auto renderer = render::Renderer::Create(ro, rig);
+  const SphereFitRig setup = MakeSphereFitRig();
+  const render::RenderOptions& ro = setup.ro;
+  const CameraRig& rig = setup.rig;
   auto fitting = ColourMarkerDetector::Create(Options());
   ColourMarkerDetectorOptions no_fit_options = Options();
   no_fit_options.max_visible_fraction = 0;
@@ -262,7 +278,7 @@ TEST(ColourMarkerDetectorTest, PartlyHiddenSpheresPlacedByTheirSilhouette) {
       card.triangles << 0, 0, 1, 2, 2, 3;
       scene.meshes.push_back(card);
     }
-    const render::RenderedFrame frame = renderer->Render(cam, scene, 0);
+    const render::RenderedFrame frame = setup.renderer->Render(cam, scene, 0);
     const ColourMarkerResult with_fit = fitting->Detect(View(frame.image), &rc.camera);
     const ColourMarkerResult without = centroid_only->Detect(View(frame.image), &rc.camera);
     fits += with_fit.num_circle_fits;
@@ -272,16 +288,8 @@ TEST(ColourMarkerDetectorTest, PartlyHiddenSpheresPlacedByTheirSilhouette) {
       if (!truth.visible) continue;
       ++visible;
       const int colour = static_cast<int>(k % 6);
-      auto nearest = [&](const ColourMarkerResult& res) -> const ColourMarkerDetection* {
-        const ColourMarkerDetection* best = nullptr;
-        for (const ColourMarkerDetection& det : res.markers)
-          if (det.colour_id == colour &&
-              (!best || (det.centre_px - truth.pixel).norm() < (best->centre_px - truth.pixel).norm()))
-            best = &det;
-        return best && (best->centre_px - truth.pixel).norm() < 20.0 ? best : nullptr;
-      };
-      const ColourMarkerDetection* f = nearest(with_fit);
-      const ColourMarkerDetection* c = nearest(without);
+      const ColourMarkerDetection* f = Nearest(with_fit, colour, truth.pixel, 20.0);
+      const ColourMarkerDetection* c = Nearest(without, colour, truth.pixel, 20.0);
       ASSERT_TRUE(c) << "camera " << cam << " sphere " << k << " not found";
       if (!f) {  // refused by the shape gates (roundness, fill)
         ++refused_by_shape[k % 3];
@@ -320,11 +328,9 @@ TEST(ColourMarkerDetectorTest, PartlyHiddenSpheresPlacedByTheirSilhouette) {
 // silhouette cone, so with a camera they are placed by it; without the fit they are dropped
 // (their centroids are pixels off).
 TEST(ColourMarkerDetectorTest, SpheresCutByTheImageBorderPlacedByTheirSilhouette) {
-  render::RenderOptions ro;
-  ro.sphere_radius_m = 0.03;
-  CameraRig rig;
-  rig.cameras = testing::TestCameras();
-  auto renderer = render::Renderer::Create(ro, rig);
+  const SphereFitRig setup = MakeSphereFitRig();
+  const render::RenderOptions& ro = setup.ro;
+  const CameraRig& rig = setup.rig;
   auto fitting = ColourMarkerDetector::Create(Options());
   ColourMarkerDetectorOptions no_fit = Options();
   no_fit.max_visible_fraction = 0;
@@ -365,7 +371,7 @@ TEST(ColourMarkerDetectorTest, SpheresCutByTheImageBorderPlacedByTheirSilhouette
       m.position_in_world_m = eye + world_from_cam * (*ray * depth) - ro.sphere_radius_m * Eigen::Vector3d::UnitY();
       scene.markers.push_back(m);
     }
-    const render::RenderedFrame frame = renderer->Render(cam, scene, 0);
+    const render::RenderedFrame frame = setup.renderer->Render(cam, scene, 0);
     const ColourMarkerResult with_fit = fitting->Detect(View(frame.image), &rc.camera);
     const ColourMarkerResult without = dropping->Detect(View(frame.image), &rc.camera);
     const ColourMarkerResult centroids = centroid_only->Detect(View(frame.image), &rc.camera);
@@ -376,21 +382,10 @@ TEST(ColourMarkerDetectorTest, SpheresCutByTheImageBorderPlacedByTheirSilhouette
       ASSERT_TRUE(truth.allFinite());
       ++spheres;
       const int colour = static_cast<int>(k % 6);
-      auto nearest = [&](const ColourMarkerResult& res, std::size_t* index) -> const ColourMarkerDetection* {
-        const ColourMarkerDetection* best = nullptr;
-        for (std::size_t j = 0; j < res.markers.size(); ++j) {
-          const ColourMarkerDetection& det = res.markers[j];
-          if (det.colour_id == colour && (!best || (det.centre_px - truth).norm() < (best->centre_px - truth).norm())) {
-            best = &det;
-            if (index) *index = j;
-          }
-        }
-        return best && (best->centre_px - truth).norm() < 20.0 ? best : nullptr;
-      };
-      dropped_without_fit_found += nearest(without, nullptr) != nullptr;
-      if (const ColourMarkerDetection* c = nearest(centroids, nullptr)) centroid.Add(c->centre_px - truth);
+      dropped_without_fit_found += Nearest(without, colour, truth, 20.0) != nullptr;
+      if (const ColourMarkerDetection* c = Nearest(centroids, colour, truth, 20.0)) centroid.Add(c->centre_px - truth);
       std::size_t index = 0;
-      const ColourMarkerDetection* f = nearest(with_fit, &index);
+      const ColourMarkerDetection* f = Nearest(with_fit, colour, truth, 20.0, &index);
       if (!f) continue;
       used[index] = 1;
       EXPECT_TRUE(f->circle_fit) << "camera " << cam << " sphere " << k;
