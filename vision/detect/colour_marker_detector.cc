@@ -175,6 +175,12 @@ std::string ColourMarkerDetectorOptions::Check() const {
   if (!std::isfinite(min_unmix_contrast_dn) || min_unmix_contrast_dn < 0) {
     return "min_unmix_contrast_dn must be >= 0";
   }
+  if (!std::isfinite(background_choice_margin) || background_choice_margin < 0) {
+    return "background_choice_margin must be >= 0";
+  }
+  if (!std::isfinite(background_choice_min_dn) || background_choice_min_dn < 0) {
+    return "background_choice_min_dn must be >= 0";
+  }
   if (!std::isfinite(max_fringe_area_ratio) || max_fringe_area_ratio < 0 || max_fringe_area_ratio > 1) {
     return "max_fringe_area_ratio must be in [0, 1]";
   }
@@ -306,6 +312,7 @@ struct ColourMarkerDetector::Impl {
         cv::Mat ring_mask(roi.size(), CV_8UC1, cv::Scalar(0));
         double inner_sum = 0, max_score = 0;
         int inner_count = 0;
+        Eigen::Vector3d marker_bgr = Eigen::Vector3d::Zero();  // sum over the interior, then its direction
         for (int y = 0; y < roi.height; ++y) {
           for (int x = 0; x < roi.width; ++x) {
             const double s = score.at<double>(y, x);
@@ -319,6 +326,8 @@ struct ColourMarkerDetector::Impl {
               ring_mask.at<std::uint8_t>(y, x) = 1;  // 3 px outside: the nearest background
             }
             if (inner.at<std::uint8_t>(y, x)) {
+              const std::uint8_t* px = bgr.ptr<std::uint8_t>(y0 + y) + 3 * (x0 + x);
+              marker_bgr += Eigen::Vector3d(px[0], px[1], px[2]);
               inner_sum += s;
               ++inner_count;
               inner_scores.push_back(s);
@@ -327,6 +336,7 @@ struct ColourMarkerDetector::Impl {
             if (comp.at<std::uint8_t>(y, x)) max_score = std::max(max_score, s);
           }
         }
+        if (marker_bgr.norm() > 0) marker_bgr.normalize();
         const double s_bg = Median(ring);
         const double s_inner_all = inner_count ? inner_sum / inner_count : max_score;
         // Shaded blobs (interior scores spread by more than shading_spread): coverage by
@@ -345,6 +355,107 @@ struct ColourMarkerDetector::Impl {
         }
         const Eigen::Vector2d blob_centre(origin.x + centroids.at<double>(k, 0) - x0,
                                           origin.y + centroids.at<double>(k, 1) - y0);
+        // The background behind a pixel of the silhouette's band: the first ring pixels (3 x 3,
+        // 3 px outside the blob) along a direction.
+        struct BackgroundSample {
+          bool ok = false;
+          double grey = 0, score = 0;
+          Eigen::Vector3d bgr = Eigen::Vector3d::Zero();
+        };
+        auto sample_along = [&](int x, int y, const Eigen::Vector2d& d) {
+          BackgroundSample out;
+          for (double t = 1.0; t <= 8.0; t += 0.5) {
+            const int qx = static_cast<int>(std::lround(x + t * d.x()));
+            const int qy = static_cast<int>(std::lround(y + t * d.y()));
+            if (qx < 1 || qy < 1 || qx + 1 >= roi.width || qy + 1 >= roi.height) break;
+            if (!ring_mask.at<std::uint8_t>(qy, qx)) continue;
+            int cnt = 0;
+            for (int dy = -1; dy <= 1; ++dy) {
+              for (int dx = -1; dx <= 1; ++dx) {
+                if (!ring_mask.at<std::uint8_t>(qy + dy, qx + dx)) continue;
+                out.grey += grey.at<double>(qy + dy, qx + dx);
+                out.score += score.at<double>(qy + dy, qx + dx);
+                const std::uint8_t* px = bgr.ptr<std::uint8_t>(y0 + qy + dy) + 3 * (x0 + qx + dx);
+                out.bgr += Eigen::Vector3d(px[0], px[1], px[2]);
+                ++cnt;
+              }
+            }
+            out.grey /= cnt;
+            out.score /= cnt;
+            out.bgr /= cnt;
+            out.ok = true;
+            break;
+          }
+          return out;
+        };
+        // How far the colour of pixel (x, y) is from every blend a m + b bg (a, b >= 0) of the
+        // marker's colour direction m (any shading) and a background colour.
+        auto misfit = [&](int x, int y, const Eigen::Vector3d& bg) {
+          const std::uint8_t* cp = bgr.ptr<std::uint8_t>(y0 + y) + 3 * (x0 + x);
+          const Eigen::Vector3d c(cp[0], cp[1], cp[2]);
+          const double mm = marker_bgr.dot(marker_bgr), mb = marker_bgr.dot(bg), bb = bg.dot(bg);
+          const double det = mm * bb - mb * mb;
+          if (det > 1e-9 * mm * bb) {
+            const double a = (bb * marker_bgr.dot(c) - mb * bg.dot(c)) / det;
+            const double b = (mm * bg.dot(c) - mb * marker_bgr.dot(c)) / det;
+            if (a >= 0 && b >= 0) return (c - a * marker_bgr - b * bg).squaredNorm();
+          }
+          // On the cone's boundary: the better one-sided fit.
+          const double r0 = mm > 0 ? (c - marker_bgr * std::max(0.0, marker_bgr.dot(c) / mm)).squaredNorm() : c.squaredNorm();
+          const double r1 = bb > 0 ? (c - bg * std::max(0.0, bg.dot(c) / bb)).squaredNorm() : c.squaredNorm();
+          return std::min(r0, r1);
+        };
+        // Outwards from the blob's centre, so that a background edge behind the marker stays on
+        // its side; but where the edge runs along the silhouette (a floor-wall line under a
+        // sphere), the ring outwards lies across it. So the 8 compass directions are tried too,
+        // and one taken when the pixel's colour is a blend of the marker's and that background
+        // clearly better (by more than the typical misfit of the outward choice, the noise).
+        // The outward sample and its residual per band pixel (index y * width + x).
+        std::vector<BackgroundSample> outward_sample;
+        std::vector<double> outward_misfit, outward_misfits;
+        auto outward_of = [&](int x, int y) {
+          const Eigen::Vector2d u = Eigen::Vector2d(x, y) - blob_centre;
+          return u.norm() <= 0.5 ? BackgroundSample{} : sample_along(x, y, u.normalized());
+        };
+        if (unmix && options.background_choice) {
+          outward_sample.resize(static_cast<std::size_t>(roi.area()));
+          outward_misfit.assign(static_cast<std::size_t>(roi.area()), 0.0);
+          for (int y = 0; y < roi.height; ++y)
+            for (int x = 0; x < roi.width; ++x)
+              if (!inner.at<std::uint8_t>(y, x) && band_outer.at<std::uint8_t>(y, x)) {
+                const std::size_t i = static_cast<std::size_t>(y * roi.width + x);
+                outward_sample[i] = outward_of(x, y);
+                if (!outward_sample[i].ok) continue;
+                outward_misfit[i] = misfit(x, y, outward_sample[i].bgr);
+                if (LabelAt(x0 + x, y0 + y) == k) outward_misfits.push_back(outward_misfit[i]);
+              }
+        }
+        const double choice_margin =
+            outward_misfits.size() >= 8
+                ? std::max(options.background_choice_margin * Median(outward_misfits),
+                           options.background_choice_min_dn * options.background_choice_min_dn)
+                : std::numeric_limits<double>::infinity();
+        auto BackgroundBehind = [&](int x, int y) {
+          if (outward_sample.empty()) return outward_of(x, y);
+          const std::size_t i = static_cast<std::size_t>(y * roi.width + x);
+          const BackgroundSample& best = outward_sample[i];
+          if (!best.ok || !std::isfinite(choice_margin)) return best;
+          const double outward = outward_misfit[i];
+          if (outward <= choice_margin) return best;  // no other can be better by the margin
+          double best_misfit = outward;
+          BackgroundSample choice = best;
+          for (int d = 0; d < 8; ++d) {
+            const double ang = d * M_PI / 4;
+            const BackgroundSample alt = sample_along(x, y, Eigen::Vector2d(std::cos(ang), std::sin(ang)));
+            if (!alt.ok) continue;
+            const double m = misfit(x, y, alt.bgr);
+            if (m < best_misfit) {
+              best_misfit = m;
+              choice = alt;
+            }
+          }
+          return best_misfit + choice_margin < outward ? choice : best;
+        };
         // Local interior reference: mean interior score within a 7 x 7 window.
         cv::Mat inner_f, inner_score, sum_score, sum_count;
         inner.convertTo(inner_f, CV_64F, 1.0 / 255.0);
@@ -361,32 +472,8 @@ struct ColourMarkerDetector::Impl {
               const int other = LabelAt(x0 + x, y0 + y);
               if (other != 0 && other != k) continue;  // another blob of this colour
               if (unmix) {
-                // The background behind this pixel: the nearest ring pixels (3 x 3) outwards
-                // from the blob's centre, so that a background edge behind the marker stays
-                // on its side.
                 double denom = unmix_denom;
-                Eigen::Vector2d u = Eigen::Vector2d(x, y) - blob_centre;
-                if (u.norm() > 0.5) {
-                  u.normalize();
-                  for (double t = 1.0; t <= 8.0; t += 0.5) {
-                    const int qx = static_cast<int>(std::lround(x + t * u.x()));
-                    const int qy = static_cast<int>(std::lround(y + t * u.y()));
-                    if (qx < 1 || qy < 1 || qx + 1 >= roi.width || qy + 1 >= roi.height) break;
-                    if (!ring_mask.at<std::uint8_t>(qy, qx)) continue;
-                    double gs = 0, ss = 0;
-                    int cnt = 0;
-                    for (int dy = -1; dy <= 1; ++dy) {
-                      for (int dx = -1; dx <= 1; ++dx) {
-                        if (!ring_mask.at<std::uint8_t>(qy + dy, qx + dx)) continue;
-                        gs += grey.at<double>(qy + dy, qx + dx);
-                        ss += score.at<double>(qy + dy, qx + dx);
-                        ++cnt;
-                      }
-                    }
-                    denom = (q * gs - ss) / cnt;
-                    break;
-                  }
-                }
+                if (const BackgroundSample b = BackgroundBehind(x, y); b.ok) denom = q * b.grey - b.score;
                 if (denom >= 0.5 * unmix_denom) {
                   const double residual = q * grey.at<double>(y, x) - score.at<double>(y, x);
                   weights.at<double>(y, x) = std::clamp(1.0 - residual / denom, 0.0, 1.0);

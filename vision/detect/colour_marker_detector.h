@@ -19,7 +19,12 @@
 // centre (averaged along that 1 px ring over 3 x 3). This needs a background brighter than
 // min_unmix_contrast_dn (else the local interior reference is kept) and is off by (1 - alpha)
 // times the relative difference between the background just outside the silhouette and the
-// one behind it (a background edge there).
+// one behind it. Where a background edge runs along the silhouette (a floor-wall line just
+// under a sphere), the ring outwards lies across the edge; so with background_choice the ring
+// pixels along the 8 compass directions are tried too, and the one taken whose colour makes
+// the pixel's colour a blend a m + b bg (m the marker's colour direction, a, b >= 0) with a
+// residual smaller than the outward one's by background_choice_margin times the blob's median
+// outward residual (the noise), and by background_choice_min_dn at least.
 //
 // Perspective (optional, with a camera): a sphere's silhouette is an ellipse whose centre lies
 // radially outside the projection of the sphere's centre by about sin(theta) * A / pi in
@@ -98,6 +103,9 @@ struct ColourMarkerDetectorOptions {
   double shading_spread = 0.1;       // relative spread of interior scores (10-90 %) above
                                      // which a blob counts as shaded
   double min_unmix_contrast_dn = 15.0;  // q g_bg - s_bg below this (dark ground): no unmixing
+  bool background_choice = true;       // unmixing: the background behind a pixel chosen by colour (above)
+  double background_choice_margin = 8.0;  // times the median outward residual, >= 0
+  double background_choice_min_dn = 2.0;  // and at least this residual (DN), >= 0
   bool perspective_correction = true;  // only with a camera
   // Colour fringes: a sphere's antialiased rim blends its colour with what is behind it, and the
   // blend can fall in another colour's hue window (magenta over brown skin reads red). A blob

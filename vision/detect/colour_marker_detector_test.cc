@@ -59,12 +59,15 @@ struct SphereReport {
 };
 
 // 12 spheres per camera (2 per colour) at 1-2.5 m over the image, 3 cameras x `frames`.
-SphereReport RunSpheres(const render::RenderOptions& options, int frames, std::uint32_t seed) {
+SphereReport RunSpheres(const render::RenderOptions& options, int frames, std::uint32_t seed,
+                        bool background_choice = true) {
   std::mt19937 rng(seed);
   CameraRig rig;
   rig.cameras = testing::TestCameras();
   auto renderer = render::Renderer::Create(options, rig);
-  auto with_camera = ColourMarkerDetector::Create(Options());
+  ColourMarkerDetectorOptions detector_options = Options();
+  detector_options.background_choice = background_choice;
+  auto with_camera = ColourMarkerDetector::Create(detector_options);
   ColourMarkerDetectorOptions bo = Options();
   bo.coverage_weighted = false;
   auto binary = ColourMarkerDetector::Create(bo);
@@ -121,6 +124,8 @@ TEST(ColourMarkerDetectorTest, SphereCentroidsWithinAFifthOfAPixel) {
   o.sphere_radius_m = 0.015;
   const SphereReport lit = RunSpheres(o, 2, meshsteer::testing::TestSeed() + 2);
   Print("default directional light", lit);
+  const SphereReport lit_outward = RunSpheres(o, 2, meshsteer::testing::TestSeed() + 2, false);
+  Print("default directional light, background always outwards", lit_outward);
   o.ambient = 1.0;
   o.diffuse = 0.0;
   const SphereReport flat = RunSpheres(o, 2, meshsteer::testing::TestSeed() + 3);
@@ -138,11 +143,14 @@ TEST(ColourMarkerDetectorTest, SphereCentroidsWithinAFifthOfAPixel) {
   // shaded side's coverage was underestimated and the lit side's overestimated. The renderer
   // is right (ambient light: 0.08 px; its own blob test used the same score-based centroid).
   // Shaded blobs are now unmixed (colour_marker_detector.h): measured (seed 42) max 0.242,
-  // mean 0.031 px, bias (-0.000, -0.015) px. The 0.2 px of issue 3 is NOT met on every sphere:
-  // the 4 of 72 above 0.12 px all sit on the room's floor-wall line (image rows ~400-425),
-  // whose step in brightness (~125 -> 100 DN) falls on the silhouette, so the background just
-  // outside it is not the background behind it (the unmixing needs the latter).
-  EXPECT_LT(lit.camera.max, 0.3);
+  // mean 0.031 px, bias (-0.000, -0.015) px, with the background always taken outwards. The 4
+  // of 72 above 0.12 px all sat on the room's floor-wall line (image rows ~400-425), whose
+  // step in brightness (~140 -> 110 DN) runs along the bottom of their silhouette, so the
+  // background outwards is the floor where the one behind the pixel is the wall. With the
+  // background chosen by colour (background_choice): max 0.153, mean 0.029 px (seeds 43 / 44:
+  // 0.156 / 0.162 px, outwards 0.172 / 0.231 px); the noisy test below is unchanged (0.3219 px).
+  EXPECT_LT(lit.camera.max, 0.2);  // issue 3
+  EXPECT_LT(lit.camera.max, lit_outward.camera.max);
   EXPECT_LT(lit.camera.mean(), 0.05);
   EXPECT_LT(lit.camera.bias().norm(), 0.03);
   EXPECT_LT(lit.camera.mean(), 0.5 * lit.binary.mean());
@@ -433,6 +441,9 @@ TEST(ColourMarkerDetectorTest, BadInputGivesClearErrors) {
   o = Options();
   o.min_unmix_contrast_dn = -1;
   EXPECT_NE(o.Check().find("min_unmix_contrast_dn"), std::string::npos);
+  o = Options();
+  o.background_choice_margin = std::nan("");
+  EXPECT_NE(o.Check().find("background_choice_margin"), std::string::npos);
   o = Options();
   o.colours[0].min_saturation = 2;
   EXPECT_FALSE(o.Check().empty());

@@ -133,22 +133,25 @@ const Frame& SphereFrame() {
 }
 
 // Arg 0: no camera; 1: with the camera (perspective correction and the partly-hidden-sphere
-// fit, which every blob of 3 px radius or more tries); 2: with the camera, fit off.
+// fit, which every blob of 3 px radius or more tries); 2: with the camera, fit off; 3: no
+// camera, the unmixing's background always taken outwards (background_choice off).
 void BM_ColourMarkers(benchmark::State& state) {
   const Frame& f = SphereFrame();
   ColourMarkerDetectorOptions options = testing::SphereDetectorOptions();
   if (state.range(0) == 2) options.max_visible_fraction = 0;
+  if (state.range(0) == 3) options.background_choice = false;
   auto det = ColourMarkerDetector::Create(options);
+  const bool with_camera = state.range(0) == 1 || state.range(0) == 2;
   std::size_t found = 0;
   for (auto _ : state) {
-    const ColourMarkerResult r = det->Detect(testing::View(f.frame.image), state.range(0) ? &f.camera : nullptr);
+    const ColourMarkerResult r = det->Detect(testing::View(f.frame.image), with_camera ? &f.camera : nullptr);
     found = r.markers.size();
     benchmark::DoNotOptimize(r.markers.data());
   }
   state.counters["markers"] = static_cast<double>(found);
   state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_ColourMarkers)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ColourMarkers)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace meshsteer::detect
