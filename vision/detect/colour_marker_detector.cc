@@ -405,12 +405,14 @@ struct ColourMarkerDetector::Impl {
           const double r1 = bb > 0 ? (c - bg * std::max(0.0, bg.dot(c) / bb)).squaredNorm() : c.squaredNorm();
           return std::min(r0, r1);
         };
-        // Outwards from the blob's centre, so that a background edge behind the marker stays on
-        // its side; but where the edge runs along the silhouette (a floor-wall line under a
-        // sphere), the ring outwards lies across it. So the 8 compass directions are tried too,
-        // and one taken when the pixel's colour is a blend of the marker's and that background
-        // clearly better (by more than the typical misfit of the outward choice, the noise).
-        // The outward sample and its residual per band pixel (index y * width + x).
+        // The background behind a band pixel: outwards from the blob's centre, so that a
+        // background edge behind the marker stays on its side; but where the edge runs along
+        // the silhouette (a floor-wall line under a sphere), the ring outwards lies across it.
+        // So the 8 compass directions are tried too, and one taken when the pixel's colour is a
+        // blend of the marker's and that background clearly better: by more than the margin,
+        // background_choice_margin times the median misfit of the outward choice over the
+        // blob's own band pixels (the noise), and at least background_choice_min_dn squared.
+        // The outward sample and its misfit per band pixel (index y * width + x):
         std::vector<BackgroundSample> outward_sample;
         std::vector<double> outward_misfit, outward_misfits;
         auto outward_of = [&](int x, int y) {
@@ -435,7 +437,7 @@ struct ColourMarkerDetector::Impl {
                 ? std::max(options.background_choice_margin * Median(outward_misfits),
                            options.background_choice_min_dn * options.background_choice_min_dn)
                 : std::numeric_limits<double>::infinity();
-        auto BackgroundBehind = [&](int x, int y) {
+        auto background_behind = [&](int x, int y) {
           if (outward_sample.empty()) return outward_of(x, y);
           const std::size_t i = static_cast<std::size_t>(y * roi.width + x);
           const BackgroundSample& best = outward_sample[i];
@@ -473,7 +475,7 @@ struct ColourMarkerDetector::Impl {
               if (other != 0 && other != k) continue;  // another blob of this colour
               if (unmix) {
                 double denom = unmix_denom;
-                if (const BackgroundSample b = BackgroundBehind(x, y); b.ok) denom = q * b.grey - b.score;
+                if (const BackgroundSample b = background_behind(x, y); b.ok) denom = q * b.grey - b.score;
                 if (denom >= 0.5 * unmix_denom) {
                   const double residual = q * grey.at<double>(y, x) - score.at<double>(y, x);
                   weights.at<double>(y, x) = std::clamp(1.0 - residual / denom, 0.0, 1.0);
