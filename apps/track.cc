@@ -347,11 +347,14 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
   // longer gaps stay missing.
   // --smooth: the robust zero-phase smoother within tracked segments (before gap filling).
   reconstruct::SmoothingResult smoothing;
+  std::string smoothing_warning;
   if (options.smooth_hz > 0) {
     reconstruct::SmootherOptions o;
     o.cutoff_hz = options.smooth_hz;
     smoothing = reconstruct::SmoothTrajectories(trajectories, o);
     trajectories = smoothing.trajectories;
+    smoothing_warning = reconstruct::SmoothingWarning(smoothing, o);
+    if (!smoothing_warning.empty()) smoothing_warning += " (--smooth)";
   }
   // Longer gaps (and missing values before the first or after the last tracked one) are left
   // missing and reported.
@@ -463,6 +466,7 @@ int RunTrack(const TrackCommandOptions& options, std::ostream& out) {
     out << "smoothed " << smoothing.num_segments << " tracked segments (cutoff "
         << options.smooth_hz << " Hz, zero phase); " << smoothing.num_outliers
         << " values more than 2 cm off the smooth curve were replaced by it\n";
+  if (!smoothing_warning.empty()) out << "warning: " << smoothing_warning << "\n";
   if (long_gaps > 0)
     out << "left missing: " << long_gaps << " gaps longer than " << options.fill_gap_frames
         << " frames between tracked values (longest: " << spec.markers[longest.marker].name

@@ -3,6 +3,7 @@
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <sstream>
 
@@ -222,6 +223,21 @@ SmoothingResult SmoothTrajectories(const MarkerTrajectories& in, const SmootherO
     }
   }
   return r;
+}
+
+std::string SmoothingWarning(const SmoothingResult& result, const SmootherOptions& options,
+                             double max_fraction) {
+  if (!(options.outlier_threshold_m > 0) || result.num_values <= 0) return "";
+  const double fraction = static_cast<double>(result.num_outliers) / result.num_values;
+  if (!(fraction > max_fraction)) return "";
+  char text[400];
+  std::snprintf(text, sizeof(text),
+                "%d of %d values (%.1f %%) were more than %.3g m off the smooth curve: more than "
+                "%.3g %% are rarely outliers, so the markers probably move faster than a %.3g Hz "
+                "cutoff follows; a higher cutoff keeps their motion",
+                result.num_outliers, result.num_values, 100.0 * fraction, options.outlier_threshold_m,
+                100.0 * max_fraction, options.cutoff_hz);
+  return text;
 }
 
 }  // namespace meshsteer::reconstruct

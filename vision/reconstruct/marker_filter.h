@@ -115,6 +115,13 @@ struct SmoothingResult {
 SmoothingResult SmoothTrajectories(const MarkerTrajectories& in,
                                    const SmootherOptions& options = {});
 
+// What a user should hear about a robust smoothing: when more than max_fraction of the values
+// were more than outlier_threshold_m off the smooth curve, those are most likely real motion
+// that the cutoff is too low to follow (a trotting hoof at 4 Hz: 10 % of the values, 25 mm RMS
+// instead of 2.3), not outliers (a tracker's wrong values are about 1 %). Empty otherwise.
+std::string SmoothingWarning(const SmoothingResult& result, const SmootherOptions& options,
+                             double max_fraction = 0.05);
+
 }  // namespace meshsteer::reconstruct
 
 #endif  // MESHSTEER_VISION_RECONSTRUCT_MARKER_FILTER_H_

@@ -466,6 +466,36 @@ TEST(SmoothTrajectories, FewOutliersPlainSpreadsThemRobustRemovesThem) {
   EXPECT_EQ(flagged.trajectories.CountValid(), d.noisy.CountValid() - flagged.num_outliers);
 }
 
+// A cutoff far below the motion (a 3 Hz, 10 cm sway smoothed at 1 Hz) makes the robust
+// smoother take real motion for outliers: the warning says so. At 10 Hz, and with the 1 %
+// outliers above, it stays silent.
+TEST(SmoothTrajectories, WarnsWhenTheCutoffTakesMotionForOutliers) {
+  const int n = 240;
+  MarkerTrajectories in({"a"}, n, kRateHz);
+  for (int f = 0; f < n; ++f)
+    in.Set(f, 0, Eigen::Vector3d(0.1 * std::sin(2 * M_PI * 3.0 * f / kRateHz), 0, 0));
+  SmootherOptions low;
+  low.cutoff_hz = 1.0;
+  const SmoothingResult s = SmoothTrajectories(in, low);
+  const std::string warning = SmoothingWarning(s, low);
+  std::printf("3 Hz sway at a 1 Hz cutoff: %d of %d values replaced; %s\n", s.num_outliers,
+              s.num_values, warning.c_str());
+  EXPECT_GT(s.num_outliers, n / 10);
+  EXPECT_NE(warning.find("1 Hz"), std::string::npos) << warning;
+  EXPECT_NE(warning.find("higher cutoff"), std::string::npos) << warning;
+  SmootherOptions high;
+  high.cutoff_hz = 10.0;
+  EXPECT_EQ(SmoothingWarning(SmoothTrajectories(in, high), high), "");
+  const Data d = MakeData(12, 600, 0.002, 3, 0.01, testing::TestSeed());
+  const SmoothingResult few = SmoothTrajectories(d.noisy);
+  EXPECT_GT(few.num_outliers, 0);
+  EXPECT_EQ(SmoothingWarning(few, SmootherOptions()), "");
+  SmootherOptions plain;  // no robust weights: nothing is replaced, nothing to say
+  plain.outlier_threshold_m = 0;
+  plain.cutoff_hz = 1.0;
+  EXPECT_EQ(SmoothingWarning(SmoothTrajectories(in, plain), plain), "");
+}
+
 // The robust smoother on clean data costs little (the hoof strikes are not taken for outliers).
 TEST(SmoothTrajectories, RobustModeOnNoiseOnlyInputCostsLessThan10Percent) {
   const Data d = MakeData(12, 600, 0.002, 3, 0.0, testing::TestSeed());
