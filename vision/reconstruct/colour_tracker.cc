@@ -26,7 +26,6 @@ struct Blob {
 
 struct Candidate {
   std::vector<int> blob_of_entry;  // per camera entry: blob index or -1
-  std::vector<bool> sliver_of_entry;  // per camera entry: that blob is a sliver
   std::vector<double> size_ratio_of_entry;  // per camera entry: blob size / a whole sphere's (NaN: unknown)
   int views = 0;
   int whole_views = 0;   // views whose blob is not a sliver
@@ -323,9 +322,6 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
             continue;
           }
           Candidate c;
-          c.sliver_of_entry.assign(entries, false);
-          c.sliver_of_entry[i] = sliver_a;
-          c.sliver_of_entry[j] = sliver_b;
           c.size_ratio_of_entry.assign(entries, kNaN);
           c.size_ratio_of_entry[i] = ratio_a;
           c.size_ratio_of_entry[j] = ratio_b;
@@ -348,7 +344,6 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
             if (best >= 0) {
               c.blob_of_entry[k] = best;
               c.size_ratio_of_entry[k] = size_ratio(k, blobs[k][best], x);
-              c.sliver_of_entry[k] = sliver(c.size_ratio_of_entry[k]);
               ++c.views;
               c.error_px += best_e;
             }
@@ -359,7 +354,8 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
             c.in_gate = true;
             c.prediction_distance = std::min(c.prediction_distance, d);
           }
-          for (int e = 0; e < entries; ++e) c.whole_views += c.blob_of_entry[e] >= 0 && !c.sliver_of_entry[e];
+          for (int e = 0; e < entries; ++e)
+            c.whole_views += c.blob_of_entry[e] >= 0 && !sliver(c.size_ratio_of_entry[e]);
           // A pair with a sliver only continues a tracked marker: it labels no marker anew.
           if ((sliver_a || sliver_b) && !c.in_gate) {
             ++stats_.slivers;
@@ -393,12 +389,10 @@ std::vector<ColourMarkerTracker::Point> ColourMarkerTracker::PointsOfColour(
     if (!free) continue;
     // Slivers take no part when two or more whole views remain (they stay used: they are
     // this sphere's).
-    int whole = 0;
-    for (int e = 0; e < entries; ++e) whole += c.blob_of_entry[e] >= 0 && !c.sliver_of_entry[e];
     std::vector<PointView> views;
     for (int e = 0; e < entries; ++e) {
       if (c.blob_of_entry[e] < 0) continue;
-      if (whole >= 2 && c.sliver_of_entry[e]) {
+      if (c.whole_views >= 2 && sliver(c.size_ratio_of_entry[e])) {
         ++stats_.slivers;
         continue;
       }
