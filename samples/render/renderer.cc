@@ -240,6 +240,29 @@ std::vector<float> GaussianKernel(double sigma) {
   return k;
 }
 
+// The resampling of the pinhole image into the distorted output image (Composite) weighs the
+// 3 x 3 pinhole pixels nearest each output pixel's ray by the quadratic B-spline. Its centroid
+// is the ray's position exactly and its variance is 1/4 px^2 per axis whatever the ray's
+// sub-pixel phase. Bilinear weights (used before) have an exact centroid too, but a variance
+// a (1 - a) that changes with the phase a: where distortion makes the phase drift along an
+// edge, the edge's blur changed from pixel to pixel, and the blurred edge moved by up to
+// ~0.05 px against the ground truth (a tag side near the edge of a k1 = -0.28 image).
+constexpr double kResampleVariance = 0.25;
+
+// The Gaussian blur applied to the pinhole image before resampling: it makes up the optical
+// blur's variance less what the resampling adds (so the output's blur is sigma wherever the ray
+// falls; at least 0.5 px). Small variances get a 3-tap kernel of that exact variance (a sampled
+// Gaussian of sigma < 0.7 has far less variance than sigma^2).
+std::vector<float> PreBlurKernel(double optical_sigma_px) {
+  const double v = optical_sigma_px * optical_sigma_px - kResampleVariance;
+  if (!(v > 0)) return {1.0f};
+  if (v < 0.5) {
+    const auto side = static_cast<float>(0.5 * v);
+    return {side, static_cast<float>(1.0 - v), side};
+  }
+  return GaussianKernel(std::sqrt(v));
+}
+
 // Separable blur of an interleaved float image (w x h, c channels) inside `rect` (inclusive),
 // reading beyond the rect as it is and clamping at the image border. tmp: scratch.
 void BlurRect(std::vector<float>* img, int w, int h, int c, const Rect& rect,
@@ -284,7 +307,8 @@ struct Renderer::Impl {
   int ws_camera = -1;
   Eigen::Vector3d light_in_world;
   std::map<int, std::unique_ptr<PlanarPattern>> tag_patterns;
-  std::vector<float> blur_kernel;
+  std::vector<float> blur_kernel;             // the pinhole image's (PreBlurKernel)
+  std::vector<float> background_blur_kernel;  // the background's, in output pixels (not resampled)
   std::vector<float> blur_tmp;
 
   const PlanarPattern* TagPattern(int tag_id) {
@@ -471,7 +495,7 @@ void Renderer::Impl::PrepareCamera(const RigCamera& rc) {
       for (int k = 0; k < 3; ++k) cam.background[3 * i + k] = static_cast<float>(bgr[k]);
     }
     BlurRect(&cam.background, cam.out_w, cam.out_h, 3, Rect{0, 0, cam.out_w - 1, cam.out_h - 1},
-             blur_kernel, &blur_tmp);
+             background_blur_kernel, &blur_tmp);
   }
   cameras.push_back(std::move(cam));
 }
@@ -976,7 +1000,7 @@ void Renderer::Impl::Composite(const CameraData& cam) {
   const std::size_t n = static_cast<std::size_t>(cam.out_w) * cam.out_h;
   ws.out.resize(3 * n);
   const Rect& d = ws.fg_dirty;
-  const float fx0 = d.x0 - 1.0f, fx1 = d.x1 + 0.0f, fy0 = d.y0 - 1.0f, fy1 = d.y1 + 0.0f;
+  const float fx0 = d.x0 - 2.0f, fx1 = d.x1 + 1.0f, fy0 = d.y0 - 2.0f, fy1 = d.y1 + 1.0f;
   const bool any = !d.empty();
   for (std::size_t i = 0; i < n; ++i) {
     const float u = cam.map_x[i], v = cam.map_y[i];
@@ -992,15 +1016,19 @@ void Renderer::Impl::Composite(const CameraData& cam) {
       o[2] = bg[2];
       continue;
     }
-    const int x = static_cast<int>(std::floor(u)), y = static_cast<int>(std::floor(v));
-    const float a = u - x, b = v - y;
-    const float* f00 = &ws.fg[(static_cast<std::size_t>(y) * ws.pin_w + x) * 4];
-    const float* f10 = f00 + 4;
-    const float* f01 = f00 + 4 * static_cast<std::size_t>(ws.pin_w);
-    const float* f11 = f01 + 4;
-    const float w00 = (1 - a) * (1 - b), w10 = a * (1 - b), w01 = (1 - a) * b, w11 = a * b;
-    float s[4];
-    for (int k = 0; k < 4; ++k) s[k] = w00 * f00[k] + w10 * f10[k] + w01 * f01[k] + w11 * f11[k];
+    // Quadratic B-spline weights (see kResampleVariance).
+    const int kx = static_cast<int>(std::lround(u)), ky = static_cast<int>(std::lround(v));
+    const float tx = u - kx, ty = v - ky;
+    const float wx[3] = {0.5f * (0.5f - tx) * (0.5f - tx), 0.75f - tx * tx, 0.5f * (0.5f + tx) * (0.5f + tx)};
+    const float wy[3] = {0.5f * (0.5f - ty) * (0.5f - ty), 0.75f - ty * ty, 0.5f * (0.5f + ty) * (0.5f + ty)};
+    float s[4] = {0, 0, 0, 0};
+    for (int j = 0; j < 3; ++j) {
+      const float* row = &ws.fg[(static_cast<std::size_t>(ky - 1 + j) * ws.pin_w + (kx - 1)) * 4];
+      for (int i = 0; i < 3; ++i) {
+        const float w = wx[i] * wy[j];
+        for (int k = 0; k < 4; ++k) s[k] += w * row[4 * i + k];
+      }
+    }
     const float k = 1.0f - s[3];
     o[0] = s[0] + k * bg[0];
     o[1] = s[1] + k * bg[1];
@@ -1034,7 +1062,8 @@ std::unique_ptr<Renderer> Renderer::Create(const RenderOptions& options, const C
   impl->options = options;
   impl->rig = rig;
   impl->light_in_world = options.light_direction_in_world.normalized();
-  impl->blur_kernel = GaussianKernel(options.optical_blur_sigma_px);
+  impl->blur_kernel = PreBlurKernel(options.optical_blur_sigma_px);
+  impl->background_blur_kernel = GaussianKernel(options.optical_blur_sigma_px);
   for (const RigCamera& c : rig.cameras) impl->PrepareCamera(c);
   return std::unique_ptr<Renderer>(new Renderer(std::move(impl)));
 }

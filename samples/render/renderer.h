@@ -8,10 +8,12 @@
 //     Textures (tags, boards) are box-filtered exactly over each sample's footprint (summed-area
 //     tables), sphere silhouettes get analytic coverage, mesh edges are point sampled.
 //  2. The supersamples are averaged s x s into the pinhole image (premultiplied colour + alpha).
-//     A Gaussian optical blur (optical_blur_sigma_px) is applied to this image.
+//     A Gaussian blur is applied to this image: the optical blur less what step 3 adds.
 //  3. Each output (distorted) pixel looks up its undistorted ray, computed once per camera with
-//     Camera::Unproject, samples the pinhole image bilinearly and composites it over the
-//     background (a room: textured floor y = 0 and walls, ray-cast once per camera).
+//     Camera::Unproject, samples the pinhole image with quadratic B-spline weights (3 x 3
+//     pixels; exact centroid and the same variance, 1/4 px^2, at every sub-pixel phase, so an
+//     edge's blur does not change along it as the distortion moves the phase) and composites it
+//     over the background (a room: textured floor y = 0 and walls, ray-cast once per camera).
 //  4. Image effects (effects.h), then 8-bit quantisation and optional JPEG.
 //
 // Ground truth: pixel = Camera::Project(cam_from_world * X), OpenCV convention (pixel centres
@@ -62,7 +64,9 @@ struct RenderOptions {
   std::uint64_t background_seed = 7;  // texture of floor and walls
 
   // Optical blur (lens point-spread function): a Gaussian of this standard deviation in pixels,
-  // applied in the undistorted image (i.e. in output pixels near the principal point). A
+  // applied in the undistorted image (i.e. in output pixels near the principal point), the
+  // resampling of step 3 included (it contributes sigma 0.5 px, so blurs under 0.5 px give
+  // 0.5 px). A
   // symmetric blur moves no straight edge, corner, saddle or centroid, so the ground truth is
   // unchanged; 0 gives ideal box-filtered pixels, whose hard one-pixel edges bias the
   // sub-pixel estimators of detectors (AprilTag, cornerSubPix) by up to ~0.3 px.

@@ -149,6 +149,8 @@ TEST(ColourMarkerDetectorTest, SphereCentroidsWithinAFifthOfAPixel) {
   // background outwards is the floor where the one behind the pixel is the wall. With the
   // background chosen by colour (background_choice): max 0.153, mean 0.029 px (seeds 43 / 44:
   // 0.156 / 0.162 px, outwards 0.172 / 0.231 px); the noisy test below is unchanged (0.3219 px).
+  // With the renderer's B-spline resampling (session 14): max 0.147, mean 0.027 px (seeds 43 / 44:
+  // 0.127 / 0.164 px; outwards 0.226 / 0.147 / 0.208 px); the noisy test 0.259 px.
   EXPECT_LT(lit.camera.max, 0.2);  // issue 3
   EXPECT_LT(lit.camera.max, lit_outward.camera.max);
   EXPECT_LT(lit.camera.mean(), 0.05);
@@ -164,7 +166,7 @@ TEST(ColourMarkerDetectorTest, NoisyAndJpegSpheres) {
   const SphereReport r = RunSpheres(o, 1, meshsteer::testing::TestSeed() + 4);
   Print("noise + JPEG 85, directional light", r);
   EXPECT_GE(r.found, r.visible - 1);
-  EXPECT_LT(r.camera.mean(), 0.15);  // measured 0.100 px (0.31 px before shaded blobs were unmixed)
+  EXPECT_LT(r.camera.mean(), 0.15);  // measured 0.095 px (0.31 px before shaded blobs were unmixed)
 }
 
 // Discs drawn over a grey ground, later ones over earlier ones (4 x 4 supersampled coverage).
