@@ -794,6 +794,10 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
     if (p.moving) p.moving_x = last_[k] + (last_[k] - before_last_[k]) / last_step_s_[k] * elapsed;
     p.x = p.moving && frames_lost_[k] <= options_.max_prediction_frames ? p.moving_x : last_[k];
     p.gate_m = std::clamp(options_.max_speed_m_s * elapsed, options_.min_gate_m, options_.max_gate_m);
+    // Missed in the frame before: its velocity bounds where it can be, as in step 5 (a point
+    // beyond is a ghost, blobs of other markers of its colour whose rays happen to meet).
+    if (p.moving && frames_lost_[k] >= 1)
+      p.gate_m = std::min(p.gate_m, options_.min_gate_m + 0.5 * options_.max_acceleration_m_s2 * elapsed * elapsed);
     p.tracked = frames_lost_[k] < options_.max_prediction_frames;
   }
   std::vector<std::vector<Point>> points(num_colours);

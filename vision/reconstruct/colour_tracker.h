@@ -13,8 +13,11 @@
 //     each kept point is refined by TriangulatePoint (robust, Ceres);
 //  3. identity: the points of a colour are assigned to that colour's markers by the optimal
 //     assignment to their predicted positions (constant velocity from the last two frames),
-//     within a gate of max_speed_m_s * elapsed time (at least min_gate_m). A marker lost for
-//     longer than max_prediction_frames is left to step 5.
+//     within a gate of max_speed_m_s * elapsed time (at least min_gate_m); a marker missed in
+//     the frame before, whose velocity is known, also within min_gate_m +
+//     max_acceleration_m_s2 t^2 / 2 of its constant-velocity prediction (t: since it was seen;
+//     a point beyond is a ghost: two cameras' blobs of other markers of its colour whose rays
+//     happen to meet). A marker lost for longer than max_prediction_frames is left to step 5.
 //  4. start: the first frame with enough points (min_start_fraction of the markers, >= 4) is
 //     labelled by the reference layout (marker positions in some pose, any rigid frame and
 //     scale): hypotheses from three anchor markers spread over the layout give similarity
@@ -74,9 +77,11 @@ struct ColourTrackerOptions {
   double min_separation_m = 0.08;    // markers of different colours are never closer than this
                                      // (closer: one is a colour fringe of the other's sphere)
   int relabel_after_frames = 15;     // step 7 (0: never)
-  // Step 5: a lost marker with a velocity takes no point farther from where that velocity takes
-  // it than min_gate_m + max_acceleration_m_s2 t^2 / 2 (t: time since it was seen; the bound
-  // fades as t grows past max_gate_m).
+  // Steps 3 (markers missed in the frame before) and 5: a lost marker with a velocity takes no
+  // point farther from where that velocity takes it than min_gate_m + max_acceleration_m_s2
+  // t^2 / 2 (t: time since it was seen; the bound fades as t grows past max_gate_m). Measured
+  // on the rendered colour trots (docs/end-to-end.md), step 3's bound took the preset rig's
+  // 60-frame trot from 39.2 to 7.3 mm RMS (three ghost values of 0.56-0.74 m gone).
   double max_acceleration_m_s2 = 50.0;
   // Slivers: with the spheres' radius known (> 0), a blob whose size (Observation2D::size_px)
   // is less than min_size_ratio (or more than max_size_ratio) of a whole sphere's at the

@@ -262,9 +262,12 @@ TEST(ColourTrackerTest, LostIdentitiesAreLabelledAfresh) {
   const Result off = run(0, motion);
   const Result on = run(15, motion);
   // A smaller jump with a turn: most markers land inside the gates of others, and the tracker
-  // follows them with the wrong identities until the layout check relabels.
+  // follows them with the wrong identities until the layout check relabels. (A jump of 0.73 m
+  // with this turn, used before markers missed for a frame were bounded by their acceleration
+  // as well, no longer swaps any: those markers wait for step 5 instead of taking the points
+  // of others. 0.2 m: 350 values swapped without relabelling.)
   Motion turned = motion;
-  turned.jump_m = Eigen::Vector3d(0.7, 0.0, -0.2);
+  turned.jump_m = Eigen::Vector3d(0.2, 0.0, 0.0);
   turned.jump_yaw_rad = 1.6;
   const Result swapped_off = run(0, turned);
   const Result swapped_on = run(15, turned);
@@ -429,6 +432,44 @@ TEST(ColourTrackerTest, LostMarkerTakesNoPointItsMotionCannotReach) {
   std::printf("a point of marker 0's colour at marker %d (%.2f m away) while 0 is hidden: without the "
               "bound %d swaps; with it %d swaps, RMS %.3f mm, recall %d of %d\n",
               far, (motion.rest.col(far) - motion.rest.col(0)).norm(), before.swaps, after.swaps,
+              1000 * after.rms_m, after.eligible_tracked, after.eligible);
+  EXPECT_GE(before.swaps, 1);
+  EXPECT_EQ(after.swaps, 0);
+  EXPECT_GE(after.eligible_tracked, 0.98 * after.eligible);
+}
+
+// The same for a marker missed in just one frame (step 3's assignment, whose gate is
+// max_speed_m_s * t = 0.4 m after 2 frames): a point of its colour at a marker 0.18-0.35 m away
+// is beyond the 0.14 m its motion can reach then at 50 m/s^2, and is not taken. (The rendered
+// trot on the presets' rig took three such ghosts, 0.56-0.74 m off, docs/end-to-end.md.)
+TEST(ColourTrackerTest, MarkerMissedForAFrameTakesNoPointItsMotionCannotReach) {
+  const CameraRig rig = RingRig({0, 120, 240});
+  const Motion motion = MakeMotion(16, 7);
+  int near = -1;
+  for (int j = 1; j < 16; ++j) {
+    const double d = (motion.rest.col(j) - motion.rest.col(0)).norm();
+    if (j % 8 != 0 && d > 0.18 && d < 0.35 && near < 0) near = j;
+  }
+  ASSERT_GE(near, 0);
+  Trouble trouble;
+  trouble.first_frame = 30;
+  trouble.frames = 15;
+  trouble.hidden = 0;
+  trouble.fringe_at = near;
+  trouble.fringe_from = 1;
+  trouble.fringe_frames = 1;
+  ColourTrackerOptions unbounded;
+  unbounded.min_separation_m = 0;
+  unbounded.max_acceleration_m_s2 = 1e9;
+  ColourTrackerOptions bounded = unbounded;
+  bounded.max_acceleration_m_s2 = ColourTrackerOptions().max_acceleration_m_s2;
+  const TrackRun before = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 90, 0.1, 2,
+                                      11, nullptr, trouble, unbounded);
+  const TrackRun after = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 90, 0.1, 2,
+                                     11, nullptr, trouble, bounded);
+  std::printf("a point of marker 0's colour at marker %d (%.2f m away) a frame after 0 was hidden: "
+              "without the bound %d swaps; with it %d swaps, RMS %.3f mm, recall %d of %d\n",
+              near, (motion.rest.col(near) - motion.rest.col(0)).norm(), before.swaps, after.swaps,
               1000 * after.rms_m, after.eligible_tracked, after.eligible);
   EXPECT_GE(before.swaps, 1);
   EXPECT_EQ(after.swaps, 0);
