@@ -396,29 +396,26 @@ TEST(ColourTrackerTest, TwoHiddenMarkersOfOneColourDoNotTakeEachOthersPoint) {
   EXPECT_GE(found, 0.95 * seen);
 }
 
-// A marker lost for 3 frames (the lost-marker search, whose gate is 0.6 m) while a point of its
-// colour shows up for one frame farther from where its own motion takes it than an
-// acceleration of 50 m/s^2 allows (0.47 m after 4 frames; the trot's spread_04 took a ghost
-// 0.55 m off this way): not taken. The fringe of the test above at a marker 0.5-0.6 m away,
-// with the 8 cm rule off to isolate this one. (The bound fades with time: a ghost there for
-// longer is taken a frame later; the 8 cm rule is what stops fringes.)
-TEST(ColourTrackerTest, LostMarkerTakesNoPointItsMotionCannotReach) {
+// Marker 0 is hidden from frame 30 for 15 frames; `ghost_after` frames later, for one frame, a
+// point of its colour shows up at the nearest marker of another colour 0.x m away (the fringe of
+// the test above; the 8 cm rule off to isolate the acceleration bound). Tracked with the bound
+// off and at its default: without it the ghost is taken (an identity swap), with it not.
+void ExpectTheAccelerationBoundRefusesAGhost(double min_distance_m, double max_distance_m,
+                                             int ghost_after, const char* when) {
   const CameraRig rig = RingRig({0, 120, 240});
   const Motion motion = MakeMotion(16, 7);
-  int far = -1;
-  for (int j = 1; j < 16; ++j) {
-    const double d = (motion.rest.col(j) - motion.rest.col(0)).norm();
-    if (j % 8 != 0 && d > 0.5 && d < 0.6 &&
-        (far < 0 || d < (motion.rest.col(far) - motion.rest.col(0)).norm()))
-      far = j;
-  }
-  ASSERT_GE(far, 0);
+  const auto from_0 = [&](int j) { return (motion.rest.col(j) - motion.rest.col(0)).norm(); };
+  int at = -1;
+  for (int j = 1; j < 16; ++j)
+    if (j % 8 != 0 && from_0(j) > min_distance_m && from_0(j) < max_distance_m && (at < 0 || from_0(j) < from_0(at)))
+      at = j;
+  ASSERT_GE(at, 0);
   Trouble trouble;
   trouble.first_frame = 30;
   trouble.frames = 15;
   trouble.hidden = 0;
-  trouble.fringe_at = far;
-  trouble.fringe_from = 3;
+  trouble.fringe_at = at;
+  trouble.fringe_from = ghost_after;
   trouble.fringe_frames = 1;
   ColourTrackerOptions unbounded;
   unbounded.min_separation_m = 0;
@@ -429,13 +426,22 @@ TEST(ColourTrackerTest, LostMarkerTakesNoPointItsMotionCannotReach) {
                                       11, nullptr, trouble, unbounded);
   const TrackRun after = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 90, 0.1, 2,
                                      11, nullptr, trouble, bounded);
-  std::printf("a point of marker 0's colour at marker %d (%.2f m away) while 0 is hidden: without the "
-              "bound %d swaps; with it %d swaps, RMS %.3f mm, recall %d of %d\n",
-              far, (motion.rest.col(far) - motion.rest.col(0)).norm(), before.swaps, after.swaps,
-              1000 * after.rms_m, after.eligible_tracked, after.eligible);
+  std::printf("a point of marker 0's colour at marker %d (%.2f m away) %s: without the bound %d swaps; "
+              "with it %d swaps, RMS %.3f mm, recall %d of %d\n",
+              at, from_0(at), when, before.swaps, after.swaps, 1000 * after.rms_m, after.eligible_tracked,
+              after.eligible);
   EXPECT_GE(before.swaps, 1);
   EXPECT_EQ(after.swaps, 0);
   EXPECT_GE(after.eligible_tracked, 0.98 * after.eligible);
+}
+
+// A marker lost for 3 frames (the lost-marker search, whose gate is 0.6 m) while a point of its
+// colour shows up for one frame farther from where its own motion takes it than an
+// acceleration of 50 m/s^2 allows (0.47 m after 4 frames; the trot's spread_04 took a ghost
+// 0.55 m off this way): not taken. (The bound fades with time: a ghost there for longer is
+// taken a frame later; the 8 cm rule is what stops fringes.)
+TEST(ColourTrackerTest, LostMarkerTakesNoPointItsMotionCannotReach) {
+  ExpectTheAccelerationBoundRefusesAGhost(0.5, 0.6, 3, "while 0 is hidden");
 }
 
 // The same for a marker missed in just one frame (step 3's assignment, whose gate is
@@ -443,37 +449,7 @@ TEST(ColourTrackerTest, LostMarkerTakesNoPointItsMotionCannotReach) {
 // is beyond the 0.14 m its motion can reach then at 50 m/s^2, and is not taken. (The rendered
 // trot on the presets' rig took three such ghosts, 0.56-0.74 m off, docs/end-to-end.md.)
 TEST(ColourTrackerTest, MarkerMissedForAFrameTakesNoPointItsMotionCannotReach) {
-  const CameraRig rig = RingRig({0, 120, 240});
-  const Motion motion = MakeMotion(16, 7);
-  int near = -1;
-  for (int j = 1; j < 16; ++j) {
-    const double d = (motion.rest.col(j) - motion.rest.col(0)).norm();
-    if (j % 8 != 0 && d > 0.18 && d < 0.35 && near < 0) near = j;
-  }
-  ASSERT_GE(near, 0);
-  Trouble trouble;
-  trouble.first_frame = 30;
-  trouble.frames = 15;
-  trouble.hidden = 0;
-  trouble.fringe_at = near;
-  trouble.fringe_from = 1;
-  trouble.fringe_frames = 1;
-  ColourTrackerOptions unbounded;
-  unbounded.min_separation_m = 0;
-  unbounded.max_acceleration_m_s2 = 1e9;
-  ColourTrackerOptions bounded = unbounded;
-  bounded.max_acceleration_m_s2 = ColourTrackerOptions().max_acceleration_m_s2;
-  const TrackRun before = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 90, 0.1, 2,
-                                      11, nullptr, trouble, unbounded);
-  const TrackRun after = TrackMotion(rig, motion, TwoPerColour(16), LayoutOf(motion.rest, 3), 90, 0.1, 2,
-                                     11, nullptr, trouble, bounded);
-  std::printf("a point of marker 0's colour at marker %d (%.2f m away) a frame after 0 was hidden: "
-              "without the bound %d swaps; with it %d swaps, RMS %.3f mm, recall %d of %d\n",
-              near, (motion.rest.col(near) - motion.rest.col(0)).norm(), before.swaps, after.swaps,
-              1000 * after.rms_m, after.eligible_tracked, after.eligible);
-  EXPECT_GE(before.swaps, 1);
-  EXPECT_EQ(after.swaps, 0);
-  EXPECT_GE(after.eligible_tracked, 0.98 * after.eligible);
+  ExpectTheAccelerationBoundRefusesAGhost(0.18, 0.35, 1, "a frame after 0 was hidden");
 }
 
 // The first frames show too few markers to be labelled; tracked backwards from the labelled
