@@ -203,7 +203,9 @@ TEST(AprilTagDetectorTest, CleanRenderCornersWithinATenthOfAPixel) {
   // before the resampling change.
   EXPECT_GT(c.detected_visible, 0.8 * c.visible);
   EXPECT_EQ(c.detected_invisible, 0);  // nothing hidden is found
-  if (c.off_image_stats.n > 0) EXPECT_LT(c.off_image_stats.max, 0.1);  // seed 42: none
+  if (c.off_image_stats.n > 0) {  // seed 42: none
+    EXPECT_LT(c.off_image_stats.max, 0.1);
+  }
   EXPECT_LE(c.refine_failed, 3);
   EXPECT_LT(c.refined_stats.max, 0.1);
   EXPECT_LT(c.refined_stats.mean(), 0.035);
