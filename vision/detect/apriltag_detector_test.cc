@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdlib>
@@ -61,13 +62,10 @@ void Compare(const std::vector<render::PointTruth>& truth, const TagDetectionRes
     const auto it = by_id.find(id);
     if (!t.visible) {
       if (it == by_id.end()) continue;
-      bool off_image = false;
-      for (const Eigen::Vector2d& c : t.corners) {
-        off_image = off_image || (image_size.x() > 0 && (!(c.x() >= -0.5) || !(c.y() >= -0.5) ||
-                                                        !(c.x() <= image_size.x() - 0.5) ||
-                                                        !(c.y() <= image_size.y() - 0.5)));
-      }
-      if (!off_image) {
+      const auto outside = [&](const Eigen::Vector2d& c) {
+        return !(c.x() >= -0.5 && c.y() >= -0.5 && c.x() <= image_size.x() - 0.5 && c.y() <= image_size.y() - 0.5);
+      };
+      if (image_size.x() <= 0 || std::none_of(std::begin(t.corners), std::end(t.corners), outside)) {
         ++out->detected_invisible;
         continue;
       }

@@ -648,8 +648,7 @@ void ColourMarkerTracker::LabelLateMarkers(const std::vector<std::vector<Point>>
     }
     if (found < 0 || !(d1 < options_.max_gate_m) || d2 < 2.0 * d1) return;
     const Prediction& p = predictions[k];
-    if (p.moving && (points[c][found].x - p.moving_x).norm() >
-                        options_.min_gate_m + 0.5 * options_.max_acceleration_m_s2 * p.elapsed_s * p.elapsed_s)
+    if (p.moving && (points[c][found].x - p.moving_x).norm() > p.reach_m)
       return;  // not where its motion can have taken it
     for (int j = 0; j < m; ++j)
       if (j != k && ColourIndex(j) == c && (*point_of_marker)[j] < 0 && expected[j] &&
@@ -789,15 +788,14 @@ FrameTriangulation ColourMarkerTracker::Track(const std::vector<FrameObservation
     p.colour = marker_colour_[k];
     if (!started_ || !seen_once_[k]) continue;  // gate 0: nothing expected
     const double elapsed = since_last_s_[k] + dt_s;
-    p.elapsed_s = elapsed;
+    p.reach_m = options_.min_gate_m + 0.5 * options_.max_acceleration_m_s2 * elapsed * elapsed;
     p.moving = seen_twice_[k] && last_step_s_[k] > 0;
     if (p.moving) p.moving_x = last_[k] + (last_[k] - before_last_[k]) / last_step_s_[k] * elapsed;
     p.x = p.moving && frames_lost_[k] <= options_.max_prediction_frames ? p.moving_x : last_[k];
     p.gate_m = std::clamp(options_.max_speed_m_s * elapsed, options_.min_gate_m, options_.max_gate_m);
     // Missed in the frame before: its velocity bounds where it can be, as in step 5 (a point
     // beyond is a ghost, blobs of other markers of its colour whose rays happen to meet).
-    if (p.moving && frames_lost_[k] >= 1)
-      p.gate_m = std::min(p.gate_m, options_.min_gate_m + 0.5 * options_.max_acceleration_m_s2 * elapsed * elapsed);
+    if (p.moving && frames_lost_[k] >= 1) p.gate_m = std::min(p.gate_m, p.reach_m);
     p.tracked = frames_lost_[k] < options_.max_prediction_frames;
   }
   std::vector<std::vector<Point>> points(num_colours);

@@ -173,7 +173,9 @@ class ColourMarkerTracker {
     // Where the marker's last velocity takes it, however long it has been lost (with a velocity).
     bool moving = false;
     Eigen::Vector3d moving_x = Eigen::Vector3d::Zero();
-    double elapsed_s = 0.0;  // since it was last seen
+    // How far from moving_x its acceleration can have taken it since it was last seen:
+    // min_gate_m + max_acceleration_m_s2 t^2 / 2 (steps 3 and 5).
+    double reach_m = 0.0;
   };
   std::vector<Point> PointsOfColour(const std::vector<FrameObservations>& per_camera, int colour,
                                     const std::vector<Prediction>& predictions);
