@@ -94,6 +94,8 @@ struct TrainCommandOptions {
   double beta = -1.0;
   int iterations = -1;
   double marker_weight = -1.0;
+  int marker_prior = -1;           // neighbours of the marker prior (0 = off)
+  double marker_prior_floor = -1.0;
   bool force = false;      // replace an existing model file
 };
 int RunTrain(const TrainCommandOptions& options, std::ostream& out);

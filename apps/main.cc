@@ -164,6 +164,14 @@ int main(int argc, char** argv) {
                         "marker noise sigma per coordinate (mesh units); default: exact, or "
                         "estimated with --synchronized")
       ->check(CLI::NonNegativeNumber);
+  train_cmd->add_option("--marker-prior", train.marker_prior,
+                        "noisy markers: training frames in the local prior that denoises the "
+                        "driving markers' features (default 8; 0 = off)")
+      ->check(CLI::Range(0, 1000));
+  train_cmd->add_option("--marker-prior-floor", train.marker_prior_floor,
+                        "variance the prior leaves to poses unlike the training motion, in units "
+                        "of the marker noise variance (default 0)")
+      ->check(CLI::NonNegativeNumber);
   train_cmd->add_flag("--force", train.force, "replace an existing model file");
   train_cmd->callback([&] { status = meshsteer::RunTrain(train, std::cout); });
 

@@ -32,6 +32,8 @@ TrainOptions ToTrainOptions(const TrainCommandOptions& o) {
   if (o.iterations >= 0) t.synthesis.iterations = o.iterations;
   if (o.marker_weight >= 0) t.synthesis.marker_weight = o.marker_weight;
   if (o.marker_noise > 0) t.marker_noise = o.marker_noise;
+  if (o.marker_prior >= 0) t.marker_prior.neighbours = o.marker_prior;
+  if (o.marker_prior_floor >= 0) t.marker_prior.floor = o.marker_prior_floor;
   const std::string why = t.Check();
   if (!why.empty()) ThrowInputError("", "train options", why);
   return t;

@@ -10,6 +10,7 @@ meshsteer_add_library(meshsteer_transfer
     pose_features.cc
     pose_adaption.cc
     regression.cc
+    marker_prior.cc
     synthesis.cc
     marker_fill.cc
     model.cc
@@ -27,7 +28,7 @@ meshsteer_add_executable(transfer_backend_measure SRCS backend_measure.cc
 
 # Unit tests on synthetic ground truth (the procedural finger of backend_test_util.h).
 foreach(component rigid_fit marker_spec segmentation skeleton shape_model pose_features
-                  pose_adaption regression synthesis marker_fill model)
+                  pose_adaption regression marker_prior synthesis marker_fill model)
   meshsteer_add_test(transfer_${component}_test SRCS ${component}_test.cc DEPS meshsteer_transfer)
 endforeach()
 

@@ -99,6 +99,8 @@ TrainOptions OptionsFromEnv() {
   o.estimate_marker_noise = Env("MS_NOISE_ESTIMATE", o.estimate_marker_noise) != 0;
   o.noisy_marker_weight = Env("MS_NOISY_W", o.noisy_marker_weight);
   o.regression.noise_penalty_scale = Env("MS_NOISE_PENALTY", o.regression.noise_penalty_scale);
+  o.marker_prior.neighbours = static_cast<int>(Env("MS_PRIOR_K", o.marker_prior.neighbours));
+  o.marker_prior.floor = Env("MS_PRIOR_FLOOR", o.marker_prior.floor);
   return o;
 }
 
@@ -130,6 +132,14 @@ void PrintMetrics(const char* label, const HeldOutResult& r) {
               m.jitter_ratio ? std::to_string(*m.jitter_ratio).c_str() : "-",
               m.marker_mean_percent ? std::to_string(*m.marker_mean_percent).c_str() : "-",
               r.analysis_seconds, r.synthesis_ms_per_frame);
+  if (std::getenv("MS_PER_FRAME")) {  // RMS% of each held-out frame
+    const double d = BoundingBoxDiagonal(*r.truth.rest);
+    std::printf("%-14s per frame RMS %%:", label);
+    for (size_t f = 0; f < r.truth.frames.size(); ++f)
+      std::printf(" %.3f", 100.0 * std::sqrt((r.predicted.frames[f] - r.truth.frames[f]).squaredNorm() /
+                                             (3.0 * r.truth.frames[f].cols())) / d);
+    std::printf("\n");
+  }
 }
 
 // heldout FOLDER loo|block6 fps16|seven [noise%] [baselines]
@@ -145,6 +155,9 @@ int HeldOut(int argc, char** argv) {
   ho.noise_percent = argc > 5 ? std::atof(argv[5]) : 0.0;
   // MS_NOISE_TRAIN=0: noise on the driving (test) markers only.
   ho.noise_on_training_markers = Env("MS_NOISE_TRAIN", 1) != 0;
+  ho.seed = static_cast<unsigned>(Env("MS_SEED", ho.seed));  // the marker noise's seed
+  // MS_NOISE_DRIVE=0: exact driving markers (noise on the training markers only).
+  ho.noise_on_driving_markers = Env("MS_NOISE_DRIVE", 1) != 0;
   const bool baselines = argc > 6 && std::string(argv[6]) == "baselines";
   std::vector<int> vertices;
   ModelHeldOutOptions mo;

@@ -180,8 +180,10 @@ HeldOutResult RunHeldOut(const HeldOutOptions& options, const MeshSequence& sequ
     const Predictor predictor = method(training);
     result.analysis_seconds += SecondsSince(train_start);
 
-    const std::vector<Eigen::Matrix3Xd> test_markers(noisy_markers.begin() + begin,
-                                                     noisy_markers.begin() + end);
+    const std::vector<Eigen::Matrix3Xd>& driving_all =
+        options.noise_on_driving_markers ? noisy_markers : exact_markers;
+    const std::vector<Eigen::Matrix3Xd> test_markers(driving_all.begin() + begin,
+                                                     driving_all.begin() + end);
     const auto predict_start = std::chrono::steady_clock::now();
     const std::vector<Eigen::Matrix3Xd> predictions = predictor(test_markers);
     synthesis_seconds += SecondsSince(predict_start);
@@ -204,7 +206,7 @@ HeldOutResult RunHeldOut(const HeldOutOptions& options, const MeshSequence& sequ
         result.truth.frame_names.push_back(sequence.frame_names[frame]);
         result.predicted.frame_names.push_back(sequence.frame_names[frame]);
       }
-      for (int k = 0; k < num_markers; ++k) driving.Set(i, k, noisy_markers[i].col(k));
+      for (int k = 0; k < num_markers; ++k) driving.Set(i, k, driving_all[i].col(k));
     }
     ++result.num_folds;
   }

@@ -47,6 +47,9 @@ struct HeldOutOptions {
   // DESIGN.md's "noise 1 % of d: global ridge 0.734 RMS%" is matched by neither at 1 % per
   // coordinate, but by both at 1/sqrt(3) % per coordinate (docs/evaluation.md).
   bool noise_on_training_markers = true;
+  // false: the driving markers are exact whatever noise the training markers carry (a
+  // diagnostic: what the noisy-trained model gives if the driving noise were taken away).
+  bool noise_on_driving_markers = true;
   std::uint32_t seed = 1;
   // Passed to Evaluate(): rest mesh for d (default: sequence.rest, else frame 1), seam edges.
   // Its `markers`/`marker_vertices` are filled by the protocol (the driving test markers).

@@ -20,7 +20,7 @@ namespace meshsteer {
 
 std::string TrainOptions::Check() const {
   std::string why = segmentation.Check() + shape.Check() + features.Check() + regression.Check() +
-                    adaption.Check() + synthesis.Check();
+                    adaption.Check() + synthesis.Check() + marker_prior.Check();
   if (!(up.norm() > 0) || !up.allFinite()) why += "up must be a non-zero vector; ";
   if (!features.positions && !features.lengths && !features.angles && !features.directions)
     why += "at least one feature group must be enabled; ";
@@ -321,6 +321,17 @@ Model TrainModelFromFrames(const TrainOptions& options, const MeshTopology& topo
     rep.marker_noise_estimated = true;
   }
   rep.marker_noise = model.marker_noise;
+  // The prior on the driving markers: the training markers in their body frames.
+  model.marker_prior_options = options.marker_prior;
+  if (options.synchronized) {
+    std::vector<Eigen::Matrix3Xd> local(t_count);
+    for (int t = 0; t < t_count; ++t)
+      local[t] = bodies[t].rotation.conjugate().toRotationMatrix() *
+                 (train_markers[t].colwise() - bodies[t].translation);
+    model.marker_prior.Fit(std::move(local), model.marker_noise);
+  }
+  rep.marker_prior_frames = static_cast<int>(model.marker_prior.frames_.size());
+  rep.marker_prior_neighbours = options.marker_prior.neighbours;
   // F. Regression (errors-in-variables when the markers are noisy).
   if (model.marker_noise > 0) {
     const Eigen::MatrixXd noise = PoseFeatureNoiseCovariance(options.features, model.graph,
@@ -419,11 +430,24 @@ Eigen::Matrix3Xd Model::SynthesizeFrame(const SynthesisOptions& solver, bool use
                                         const Eigen::Matrix3Xd* next, SynthesisState* state,
                                         double marker_noise_sigma) const {
   const int k = num_parts();
-  Eigen::VectorXd x = PoseFeatureRow(features, graph, up, markers, next, false);
+  // Noisy markers: the features (and the body frame) come from the markers pulled towards the
+  // training configurations; the positional constraints below use the markers as given.
+  const double sigma = marker_noise_sigma < 0 ? marker_noise : marker_noise_sigma;
+  Eigen::Matrix3Xd denoised;
+  Rigid3 observed_body;
+  if (sigma > 0 && !marker_prior.empty() && marker_prior_options.neighbours > 0 &&
+      markers.allFinite() && ComputeBodyFrame(markers, graph, up, &observed_body)) {
+    const Eigen::Matrix3d r = observed_body.rotation.toRotationMatrix();
+    const Eigen::Matrix3Xd local = r.transpose() * (markers.colwise() - observed_body.translation);
+    denoised = (r * marker_prior.Denoise(marker_prior_options, local, sigma)).colwise() +
+               observed_body.translation;
+  }
+  const Eigen::Matrix3Xd& feature_markers = denoised.size() > 0 ? denoised : markers;
+  Eigen::VectorXd x = PoseFeatureRow(features, graph, up, feature_markers, next, false);
   x = adaption.Apply(x);
   const Eigen::VectorXd y = regression.Predict(x);
   Rigid3 body;
-  if (!ComputeBodyFrame(markers, graph, up, &body))
+  if (!ComputeBodyFrame(feature_markers, graph, up, &body))
     ThrowInputError("markers", "", "cannot form the body frame from the reference markers");
   SynthesisInput input;
   input.rotations.resize(k);
@@ -454,8 +478,7 @@ Eigen::Matrix3Xd Model::SynthesizeFrame(const SynthesisOptions& solver, bool use
   SynthesisState* s = state ? state : &local;
   SynthesisOptions weighted = solver;
   weighted.marker_weight = MarkerWeight(solver, marker_noise_sigma);
-  if ((marker_noise_sigma < 0 ? marker_noise : marker_noise_sigma) > 0)
-    weighted.register_to_markers = true;
+  if (sigma > 0) weighted.register_to_markers = true;
   synthesizer_.Solve(weighted, input, s);
   Eigen::Matrix3Xd out;
   synthesizer_.Assemble(*s, &out);
@@ -525,6 +548,14 @@ std::string TrainReport::Format() const {
   s << "marker noise: " << marker_noise << " mesh units per coordinate ("
     << (diagonal > 0 ? 100.0 * marker_noise / diagonal : 0.0) << " % of d"
     << (marker_noise_estimated ? ", estimated" : "") << ")\n";
+  if (marker_noise > 0) {
+    s << "marker prior: ";
+    if (marker_prior_neighbours > 0 && marker_prior_frames >= 2)
+      s << marker_prior_neighbours << " nearest of " << marker_prior_frames
+        << " training frames denoise the driving markers' features\n";
+    else
+      s << "off\n";
+  }
   s << "marker graph" << (graph_derived ? " (derived from the skeleton)" : "") << ": reference "
     << reference << "\n";
   for (const auto& l : limbs) s << "  limb " << l << "\n";
@@ -565,9 +596,9 @@ std::string TrainReport::Format() const {
 namespace {
 
 constexpr char kMagic[8] = {'M', 'S', 'H', 'S', 'T', 'E', 'E', 'R'};
-// Version 2 appends the marker noise and its weight; version 1 files still load (exact
-// markers).
-constexpr std::uint32_t kVersion = 2;
+// Version 2 appends the marker noise and its weight, version 3 the marker prior (its options
+// and training frames); version 1 and 2 files still load (exact markers, no prior).
+constexpr std::uint32_t kVersion = 3;
 constexpr std::size_t kHeaderSize = 8 + 4 + 8 + 8;
 
 std::uint64_t Fnv1a(const char* data, std::size_t size) {
@@ -783,6 +814,11 @@ std::string SerializeModel(const Model& m) {
   w.I(m.features.template_body_frame);
   w.Mat(m.graph.body_template);
   w.Vec(m.graph.body_weights);
+  w.I(m.marker_prior_options.neighbours);
+  w.D(m.marker_prior_options.floor);
+  w.D(m.marker_prior.training_sigma_);
+  w.I(static_cast<std::int64_t>(m.marker_prior.frames_.size()));
+  for (const auto& f : m.marker_prior.frames_) w.Mat(f);
   std::string& payload = w.bytes();
   std::string out(kMagic, 8);
   const std::uint32_t version = kVersion;
@@ -802,7 +838,7 @@ Model DeserializeModel(const std::string& bytes, const std::string& source) {
   std::memcpy(&version, bytes.data() + 8, 4);
   std::memcpy(&size, bytes.data() + 12, 8);
   std::memcpy(&sum, bytes.data() + 20, 8);
-  if (version != kVersion && version != 1)
+  if (version < 1 || version > kVersion)
     ThrowInputError(source, "", "model file version " + std::to_string(version) +
                                     " is not supported (this build reads versions 1 to " +
                                     std::to_string(kVersion) + ")");
@@ -897,6 +933,19 @@ Model DeserializeModel(const std::string& bytes, const std::string& source) {
     if (body_template.size() > 0) m.graph.body_template = body_template;
     m.graph.body_weights = r.Vec();
   }
+  if (version >= 3) {
+    m.marker_prior_options.neighbours = r.Int();
+    m.marker_prior_options.floor = r.D();
+    m.marker_prior.training_sigma_ = r.D();
+    const int frames = r.Count(8, 1 << 24);
+    for (int f = 0; f < frames; ++f) {
+      const Eigen::MatrixXd frame = r.Mat();
+      if (frame.rows() != 3 || frame.cols() != nm) r.Fail("marker prior frame size");
+      m.marker_prior.frames_.push_back(frame);
+    }
+  } else {
+    m.marker_prior_options.neighbours = 0;  // models before version 3 have no prior
+  }
   if (!r.done()) r.Fail("trailing bytes");
   // Consistency checks (sizes and index ranges), so a crafted file cannot crash synthesis.
   const int n = m.num_vertices;
@@ -968,6 +1017,11 @@ Model DeserializeModel(const std::string& bytes, const std::string& source) {
        m.graph.body_weights.size() != nm || !m.graph.body_template.allFinite() ||
        !m.graph.body_weights.allFinite()))
     fail("body template");
+  if (!m.marker_prior_options.Check().empty() || !(m.marker_prior.training_sigma_ >= 0) ||
+      !std::isfinite(m.marker_prior.training_sigma_))
+    fail("marker prior options");
+  for (const auto& f : m.marker_prior.frames_)
+    if (!f.allFinite()) fail("marker prior frame");
   m.Finalize();
   return m;
 }

@@ -22,6 +22,7 @@
 
 #include "core/marker_trajectories.h"
 #include "core/rigid3.h"
+#include "transfer/marker_prior.h"
 #include "transfer/marker_spec.h"
 #include "transfer/mesh_sequence.h"
 #include "transfer/pose_adaption.h"
@@ -65,6 +66,11 @@ struct TrainOptions {
   // mesh's bounding-box diagonal: marker_weight for exact markers, noisy_marker_weight (d /
   // sigma)^2 for noisy ones. Measured on the horse (docs/transfer.md).
   double noisy_marker_weight = 3e-4;
+  // Noisy markers only (marker_noise > 0, given or estimated): before the pose features are
+  // computed, the driving markers are pulled towards the training configurations near them
+  // (marker_prior.h). The positional constraints keep the markers as given. Synchronized
+  // training only (the prior is built from the training markers).
+  MarkerPriorOptions marker_prior;
 
   std::string Check() const;  // empty if valid
 };
@@ -88,6 +94,8 @@ struct TrainReport {
   double diagonal = 0.0;
   double marker_noise = 0.0;              // sigma used (mesh units), given or estimated
   bool marker_noise_estimated = false;    // sigma estimated from the training markers
+  int marker_prior_frames = 0;            // training frames in the marker prior
+  int marker_prior_neighbours = 0;        // 0: off
   SegmentationSummary segmentation;
   std::vector<PartReport> parts;
   int root_part = 0;
@@ -147,6 +155,8 @@ class Model {
   int max_constraints_per_overlap = 48;
   double marker_noise = 0.0;             // sigma per coordinate, mesh units (TrainOptions)
   double noisy_marker_weight = 3e-4;     // TrainOptions::noisy_marker_weight
+  MarkerPrior marker_prior;              // training marker frames in their body frames
+  MarkerPriorOptions marker_prior_options;
 
   // Weight of the markers' positional constraints for noise sigma (mesh units; < 0 = the
   // model's marker_noise), from solver.marker_weight (TrainOptions::noisy_marker_weight).

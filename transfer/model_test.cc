@@ -117,6 +117,55 @@ TEST(ModelTest, SaveLoadRoundTripAndCorruptFiles) {
         << broken.label;
 }
 
+// Noisy training and driving markers: the marker prior (the driving markers' features taken
+// from the markers pulled towards the training configurations) predicts held-out frames
+// better than the same model without it; exact markers are not touched by it.
+TEST(ModelTest, MarkerPriorLowersTheErrorOfNoisyMarkers) {
+  // 48 training frames of the finger's motion, 24 held out between them; eight noise draws
+  // (the gain per draw is small on this 3-part finger and varies, 0.85-1.01 in squared error).
+  const testing::Finger finger = testing::MakeFinger(72);
+  const auto& seq = finger.sequence;
+  const double d = BoundingBoxDiagonal(*seq.rest);
+  std::vector<Eigen::Matrix3Xd> train, test;
+  for (int f = 0; f < seq.num_frames(); ++f) (f % 3 == 1 ? test : train).push_back(seq.frames[f]);
+  const auto exact_train = testing::VirtualMarkerFrames(train, finger.spec.vertices);
+  const auto exact_test = testing::VirtualMarkerFrames(test, finger.spec.vertices);
+  TrainOptions with = FingerOptions(true), without = FingerOptions(true);
+  without.marker_prior.neighbours = 0;
+  double sse_prior = 0.0, sse_plain = 0.0;
+  for (int draw = 0; draw < 8; ++draw) {
+    std::mt19937 rng(testing::TestSeed() + 100 + draw);
+    std::normal_distribution<double> n(0.0, 0.01 * d);
+    auto noisy = [&](std::vector<Eigen::Matrix3Xd> frames) {
+      for (auto& m : frames)
+        for (int i = 0; i < m.size(); ++i) m.data()[i] += n(rng);
+      return frames;
+    };
+    const auto train_markers = noisy(exact_train);
+    const auto test_markers = noisy(exact_test);
+    TrainReport report;
+    const Model prior = TrainModelFromFrames(with, seq.topology, *seq.rest, train, train_markers,
+                                             finger.spec, &report);
+    const Model plain = TrainModelFromFrames(without, seq.topology, *seq.rest, train,
+                                             train_markers, finger.spec);
+    if (draw == 0) {
+      EXPECT_EQ(report.marker_prior_frames, static_cast<int>(train.size()));
+      EXPECT_THAT(report.Format(), HasSubstr("marker prior: 8 nearest of 48 training frames"));
+      // Exact markers (sigma 0 at synthesis) give the same mesh with or without the prior.
+      EXPECT_EQ((prior.SynthesizeFrame(prior.synthesis, true, exact_test[0], nullptr, nullptr, 0.0) -
+                 plain.SynthesizeFrame(plain.synthesis, true, exact_test[0], nullptr, nullptr, 0.0))
+                    .cwiseAbs()
+                    .maxCoeff(),
+                0.0);
+    }
+    for (size_t j = 0; j < test.size(); ++j) {
+      sse_prior += std::pow(testing::RmsPercent(prior.SynthesizeFrame(prior.synthesis, true, test_markers[j]), test[j], d), 2);
+      sse_plain += std::pow(testing::RmsPercent(plain.SynthesizeFrame(plain.synthesis, true, test_markers[j]), test[j], d), 2);
+    }
+  }
+  EXPECT_LT(sse_prior, 0.97 * sse_plain) << sse_prior << " vs " << sse_plain;
+}
+
 // Synchronized markers = their vertices + Gaussian noise of known sigma: the model estimates
 // sigma from the training pairs, and exact markers estimate 0. The noisy model predicts
 // held-out frames from noisy markers better than a model told the markers are exact.
@@ -173,6 +222,8 @@ TEST(ModelTest, EstimatesMarkerNoiseAndUsesIt) {
   EXPECT_EQ(loaded.graph.body_template, told.graph.body_template);
   EXPECT_EQ((loaded.SynthesizeFrame(loaded.synthesis, true, test_markers[0]) -
              told.SynthesizeFrame(told.synthesis, true, test_markers[0])).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(loaded.marker_prior.frames_.size(), told.marker_prior.frames_.size());
+  EXPECT_EQ(loaded.marker_prior_options.neighbours, told.marker_prior_options.neighbours);
   TrainOptions bad = FingerOptions(true);
   bad.marker_noise = -1.0;
   EXPECT_THROW(TrainModelFromFrames(bad, seq.topology, *seq.rest, train, train_markers, finger.spec),
