@@ -136,6 +136,12 @@ struct CameraData {
   double pin_cx = 0, pin_cy = 0;  // its principal point (fx, fy are the camera's)
   std::vector<float> map_x, map_y;  // pinhole coordinates of each output pixel (NaN: none)
   std::vector<float> background;    // BGR, DN
+  // Distorted cameras (footprint resampling, see kFootprintMinSigma): per output pixel the
+  // inverse covariance (a, b, c: d^T [a b; b c] d) of its Gaussian footprint in the pinhole
+  // image, and the footprint's half-widths in pinhole pixels. Empty: B-spline resampling.
+  std::vector<float> foot_a, foot_b, foot_c;
+  std::vector<std::uint8_t> foot_rx, foot_ry;
+  int foot_max_radius = 0;
 };
 
 // A camera as seen by the supersampled rasteriser.
@@ -163,6 +169,9 @@ struct Workspace {
   std::vector<float> fg;
   Rect fg_dirty;
   std::vector<float> out;  // output BGR float, DN
+  // Footprint resampling: summed-area table of the foreground's non-zero alpha over fg_dirty
+  // ((w + 1) x (h + 1)), so output pixels whose footprint holds no foreground skip the weights.
+  std::vector<std::int32_t> covered_sat;
   int triangles_drawn = 0;
 
   void Resize(int sw, int sh, int pw, int ph) {
@@ -249,6 +258,17 @@ std::vector<float> GaussianKernel(double sigma) {
 // ~0.05 px against the ground truth (a tag side near the edge of a k1 = -0.28 image).
 constexpr double kResampleVariance = 0.25;
 
+// In a distorted camera the pinhole image is stretched against the output: near the corners of
+// a k1 = -0.28 image one output pixel spans about 2 pinhole pixels radially. A fixed blur in
+// pinhole pixels is then too narrow in output pixels there, and the output undersamples the
+// pinhole image (edges wave by ~0.1 px along their length). Distorted cameras therefore take
+// the whole optical blur at the resampling: each output pixel weighs the pinhole pixels by a
+// Gaussian of covariance sigma^2 J J^T (J: the Jacobian of the pinhole position by the output
+// position), i.e. sigma in output pixels in every direction, with the weights' centroid put on
+// the ray exactly. A sampled Gaussian keeps its variance to +-2.5 % over the sub-pixel phase
+// for sigma >= 0.6 px; below that (sharper renders) the B-spline path is kept.
+constexpr double kFootprintMinSigma = 0.6;
+
 // The Gaussian blur applied to the pinhole image before resampling: it makes up the optical
 // blur's variance less what the resampling adds (so the output's blur is sigma wherever the ray
 // falls; at least 0.5 px). Small variances get a 3-tap kernel of that exact variance (a sampled
@@ -323,6 +343,8 @@ struct Renderer::Impl {
   }
 
   void PrepareCamera(const RigCamera& rc);
+  void PrepareFootprints(const std::vector<double>& ux, const std::vector<double>& uy,
+                         CameraData* cam) const;
   Eigen::Vector3d BackgroundColour(const CameraData& cam, const Eigen::Vector3d& dir_in_world,
                                    double footprint_per_m) const;
   SsView MakeView(int camera_index) {
@@ -482,6 +504,9 @@ void Renderer::Impl::PrepareCamera(const RigCamera& rc) {
     cam.map_x[i] = static_cast<float>(ux[i] - c.cx() + cam.pin_cx);
     cam.map_y[i] = static_cast<float>(uy[i] - c.cy() + cam.pin_cy);
   }
+  if (c.params().tail<5>().cwiseAbs().maxCoeff() > 0 &&
+      options.optical_blur_sigma_px >= kFootprintMinSigma - 1e-9)
+    PrepareFootprints(ux, uy, &cam);
   // Background: ray cast per output pixel.
   cam.background.assign(3 * n, 0.f);
   if (options.draw_background) {
@@ -989,8 +1014,58 @@ void Renderer::Impl::DownsampleAccumulate(float weight) {
   ws.fg_dirty.Union(d);
 }
 
+void Renderer::Impl::PrepareFootprints(const std::vector<double>& ux,
+                                       const std::vector<double>& uy, CameraData* cam) const {
+  const int w = cam->out_w, h = cam->out_h;
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  cam->foot_a.assign(n, 0.f);
+  cam->foot_b.assign(n, 0.f);
+  cam->foot_c.assign(n, 0.f);
+  cam->foot_rx.assign(n, 0);
+  cam->foot_ry.assign(n, 0);
+  const double s2 = options.optical_blur_sigma_px * options.optical_blur_sigma_px;
+  // d(pinhole)/d(output) by central differences (one-sided at the border or next to a pixel
+  // without a ray).
+  auto derivative = [&](const std::vector<double>& f, int x, int y, int dx, int dy) {
+    const auto at = [&](int xx, int yy) {
+      if (xx < 0 || yy < 0 || xx >= w || yy >= h) return std::nan("");
+      return f[static_cast<std::size_t>(yy) * w + xx];
+    };
+    const double centre = at(x, y), plus = at(x + dx, y + dy), minus = at(x - dx, y - dy);
+    if (!std::isnan(plus) && !std::isnan(minus)) return 0.5 * (plus - minus);
+    if (!std::isnan(plus)) return plus - centre;
+    if (!std::isnan(minus)) return centre - minus;
+    return std::nan("");  // an isolated pixel: B-spline resampling
+  };
+  int max_radius = 0;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
+      if (std::isnan(ux[i])) continue;
+      Eigen::Matrix2d j;
+      j << derivative(ux, x, y, 1, 0), derivative(ux, x, y, 0, 1), derivative(uy, x, y, 1, 0),
+          derivative(uy, x, y, 0, 1);
+      const Eigen::Matrix2d cov = s2 * j * j.transpose();
+      const double det = cov.determinant();
+      if (!(det > 1e-12) || !cov.allFinite()) continue;  // left at radius 0: B-spline
+      const Eigen::Matrix2d inv = cov.inverse();
+      cam->foot_a[i] = static_cast<float>(inv(0, 0));
+      cam->foot_b[i] = static_cast<float>(inv(0, 1));
+      cam->foot_c[i] = static_cast<float>(inv(1, 1));
+      // 3 sigma of the footprint's extent along x and y.
+      const int rx = std::min(20, static_cast<int>(std::ceil(3.0 * std::sqrt(cov(0, 0)))));
+      const int ry = std::min(20, static_cast<int>(std::ceil(3.0 * std::sqrt(cov(1, 1)))));
+      cam->foot_rx[i] = static_cast<std::uint8_t>(rx);
+      cam->foot_ry[i] = static_cast<std::uint8_t>(ry);
+      max_radius = std::max({max_radius, rx, ry});
+    }
+  }
+  cam->foot_max_radius = max_radius;
+}
+
 void Renderer::Impl::Composite(const CameraData& cam) {
-  const int br = static_cast<int>(blur_kernel.size() / 2);
+  const bool footprints = !cam.foot_a.empty();
+  const int br = footprints ? 0 : static_cast<int>(blur_kernel.size() / 2);
   if (br > 0 && !ws.fg_dirty.empty()) {
     Rect& d = ws.fg_dirty;
     d = Rect{std::max(0, d.x0 - br), std::max(0, d.y0 - br), std::min(ws.pin_w - 1, d.x1 + br),
@@ -1000,7 +1075,34 @@ void Renderer::Impl::Composite(const CameraData& cam) {
   const std::size_t n = static_cast<std::size_t>(cam.out_w) * cam.out_h;
   ws.out.resize(3 * n);
   const Rect& d = ws.fg_dirty;
-  const float fx0 = d.x0 - 2.0f, fx1 = d.x1 + 1.0f, fy0 = d.y0 - 2.0f, fy1 = d.y1 + 1.0f;
+  const float margin = footprints ? static_cast<float>(cam.foot_max_radius + 1) : 2.0f;
+  const int sat_w = d.x1 - d.x0 + 2;
+  if (footprints && !d.empty()) {
+    const int sat_h = d.y1 - d.y0 + 2;
+    ws.covered_sat.assign(static_cast<std::size_t>(sat_w) * sat_h, 0);
+    for (int yy = d.y0; yy <= d.y1; ++yy) {
+      std::int32_t row_sum = 0;
+      const float* row = &ws.fg[(static_cast<std::size_t>(yy) * ws.pin_w) * 4];
+      std::int32_t* sat = &ws.covered_sat[static_cast<std::size_t>(yy - d.y0 + 1) * sat_w];
+      const std::int32_t* above = sat - sat_w;
+      for (int xx = d.x0; xx <= d.x1; ++xx) {
+        row_sum += row[4 * xx + 3] > 0.f ? 1 : 0;
+        sat[xx - d.x0 + 1] = above[xx - d.x0 + 1] + row_sum;
+      }
+    }
+  }
+  // Foreground pixels in [x0, x1] x [y0, y1] (pinhole pixels), from the table.
+  const auto covered = [&](int x0, int x1, int y0, int y1) {
+    x0 = std::max(x0, d.x0) - d.x0;
+    x1 = std::min(x1, d.x1) - d.x0 + 1;
+    y0 = std::max(y0, d.y0) - d.y0;
+    y1 = std::min(y1, d.y1) - d.y0 + 1;
+    if (x0 >= x1 || y0 >= y1) return 0;
+    const auto at = [&](int x, int y) { return ws.covered_sat[static_cast<std::size_t>(y) * sat_w + x]; };
+    return at(x1, y1) - at(x0, y1) - at(x1, y0) + at(x0, y0);
+  };
+  const float fx0 = d.x0 - margin, fx1 = d.x1 + margin - 1.0f, fy0 = d.y0 - margin,
+              fy1 = d.y1 + margin - 1.0f;
   const bool any = !d.empty();
   for (std::size_t i = 0; i < n; ++i) {
     const float u = cam.map_x[i], v = cam.map_y[i];
@@ -1014,6 +1116,59 @@ void Renderer::Impl::Composite(const CameraData& cam) {
       o[0] = bg[0];
       o[1] = bg[1];
       o[2] = bg[2];
+      continue;
+    }
+    if (footprints && cam.foot_rx[i] > 0) {
+      // Gaussian footprint (kFootprintMinSigma) over 3 sigma along x and y.
+      const int kx = static_cast<int>(std::lround(u)), ky = static_cast<int>(std::lround(v));
+      const int rx = cam.foot_rx[i], ry = cam.foot_ry[i];
+      const float a = cam.foot_a[i], b = cam.foot_b[i], c = cam.foot_c[i];
+      const int x0 = std::max(0, kx - rx), x1 = std::min(ws.pin_w - 1, kx + rx);
+      const int y0 = std::max(0, ky - ry), y1 = std::min(ws.pin_h - 1, ky + ry);
+      if (covered(x0, x1, y0, y1) == 0) {  // no foreground under the footprint
+        o[0] = bg[0];
+        o[1] = bg[1];
+        o[2] = bg[2];
+        continue;
+      }
+      // Weights along a row by recurrence (two exponentials per row): for dx -> dx + 1 the
+      // weight is multiplied by r = exp(-a dx - a / 2 - b dy), and r by g = exp(-a).
+      const float g = std::exp(-a);
+      float sw = 0, mx = 0, my = 0;
+      float s0[4] = {0, 0, 0, 0}, sx[4] = {0, 0, 0, 0}, sy[4] = {0, 0, 0, 0};
+      const float dx0 = x0 - u;
+      for (int yy = y0; yy <= y1; ++yy) {
+        const float dy = yy - v;
+        float wgt = std::exp(-0.5f * (a * dx0 * dx0 + 2.0f * b * dx0 * dy + c * dy * dy));
+        float r = std::exp(-a * dx0 - 0.5f * a - b * dy);
+        const float* p = &ws.fg[(static_cast<std::size_t>(yy) * ws.pin_w + x0) * 4];
+        float dx = dx0;
+        for (int xx = x0; xx <= x1; ++xx, p += 4, dx += 1.0f) {
+          sw += wgt;
+          mx += wgt * dx;
+          my += wgt * dy;
+          for (int k = 0; k < 4; ++k) {
+            const float wp = wgt * p[k];
+            s0[k] += wp;
+            sx[k] += dx * wp;
+            sy[k] += dy * wp;
+          }
+          wgt *= r;
+          r *= g;
+        }
+      }
+      // Centroid onto the ray: weights w (1 + b^T d), b = -M^-1 m with the second moments M
+      // taken as sw times the footprint's covariance (the inverse of [a b; b c]).
+      float o4[4] = {0, 0, 0, 0};
+      if (sw > 0) {
+        const float bx = -(a * mx + b * my) / sw, by = -(b * mx + c * my) / sw;
+        const float norm = 1.0f / (sw + bx * mx + by * my);
+        for (int k = 0; k < 4; ++k) o4[k] = (s0[k] + bx * sx[k] + by * sy[k]) * norm;
+      }
+      const float kk = 1.0f - o4[3];
+      o[0] = o4[0] + kk * bg[0];
+      o[1] = o4[1] + kk * bg[1];
+      o[2] = o4[2] + kk * bg[2];
       continue;
     }
     // Quadratic B-spline weights (see kResampleVariance).

@@ -8,12 +8,17 @@
 //     Textures (tags, boards) are box-filtered exactly over each sample's footprint (summed-area
 //     tables), sphere silhouettes get analytic coverage, mesh edges are point sampled.
 //  2. The supersamples are averaged s x s into the pinhole image (premultiplied colour + alpha).
-//     A Gaussian blur is applied to this image: the optical blur less what step 3 adds.
+//     Pinhole cameras: a Gaussian blur is applied to this image, the optical blur less what
+//     step 3 adds.
 //  3. Each output (distorted) pixel looks up its undistorted ray, computed once per camera with
-//     Camera::Unproject, samples the pinhole image with quadratic B-spline weights (3 x 3
-//     pixels; exact centroid and the same variance, 1/4 px^2, at every sub-pixel phase, so an
-//     edge's blur does not change along it as the distortion moves the phase) and composites it
-//     over the background (a room: textured floor y = 0 and walls, ray-cast once per camera).
+//     Camera::Unproject, samples the pinhole image and composites it over the background (a
+//     room: textured floor y = 0 and walls, ray-cast once per camera). Pinhole cameras (and
+//     blur under 0.6 px): quadratic B-spline weights (3 x 3 pixels; exact centroid and the same
+//     variance, 1/4 px^2, at every sub-pixel phase, so an edge's blur does not change along it
+//     as the distortion moves the phase). Distorted cameras: a Gaussian footprint of the whole
+//     optical blur in output pixels, mapped into the pinhole image by the local Jacobian (an
+//     output pixel spans up to ~2 pinhole pixels near a barrel image's corners, where a blur
+//     fixed in pinhole pixels undersampled it), centroid on the ray.
 //  4. Image effects (effects.h), then 8-bit quantisation and optional JPEG.
 //
 // Ground truth: pixel = Camera::Project(cam_from_world * X), OpenCV convention (pixel centres

@@ -177,15 +177,17 @@ TEST(AprilTagDetectorTest, CleanRenderCornersWithinATenthOfAPixel) {
   const Report r = RunRenders(CleanOptions(), 0.5, 1.3, 60.0, 4, meshsteer::testing::TestSeed(), -1, true);
   r.Print("clean renders, 0.5-1.3 m, tilt <= 60 deg, 3 cameras x 4 frames");
   const Comparison& c = r.edges_camera;
-  // Measured (seeds 42, 43, 44; session 14, the renderer's B-spline resampling): 155 of 179,
-  // 155 of 178, 152 of 179 visible tags found (libapriltag, decimate 2; the rest are small or
-  // steep); 1-2 refinements refused (libapriltag's quad off the tag, flagged refined == false);
-  // refined corners max 0.066 / 0.091 / 0.067 px, mean 0.007 / 0.009 / 0.007 px. The default
-  // refinement (the integral method alone): max 0.098 / 0.103 / 0.076 px, mean 0.005-0.006 px.
-  // Over seeds 42-58 the band model's max exceeds 0.1 px on 5 of 17 (49, 50, 55, 56, 58:
-  // 0.110-0.157 px, mostly tags in the barrel camera's corners, edge residuals 0.12-0.17 px),
-  // the integral method's on 3 (43, 51, 57: 0.103, 0.110, 0.231 px); so this bound holds at the
-  // test's seed, not at every seed. Tags with a corner just outside the image (the truth calls
+  // Measured (seeds 42, 43, 44; session 15, the renderer's footprint resampling in distorted
+  // cameras): 156 of 179, 155 of 178, 152 of 179 visible tags found (libapriltag, decimate 2;
+  // the rest are small or steep); 1-2 refinements refused (libapriltag's quad off the tag,
+  // flagged refined == false); refined corners max 0.067 / 0.076 / 0.067 px, mean 0.006 /
+  // 0.007 / 0.006 px. The default refinement (the integral method alone): max 0.095 / 0.137 /
+  // 0.076 px, mean 0.005-0.006 px. Over seeds 42-58 the band model's max exceeds 0.1 px on 1
+  // of 17 (49: 0.135 px, a 26 px tag in the barrel camera), the integral method's on 6 (43, 49,
+  // 50, 51, 53, 56: 0.108-0.137 px). With the B-spline resampling everywhere (session 14) the
+  // band model exceeded it on 5 of 17 (49, 50, 55, 56, 58: 0.110-0.157 px, mostly tags in the
+  // barrel camera's corners, where the output undersampled the pinhole image), the integral
+  // method on 3; so this bound holds at the test's seed, not at every seed. Tags with a corner just outside the image (the truth calls
   // them invisible) are found on most seeds (none on 42): refined, within 0.005 px (seeds
   // 43-49); some not refined (libapriltag's corners, flagged refined == false), 5-10 px off.
   // Before the renderer resampled with B-spline weights (bilinear, whose blur changes with the
