@@ -210,7 +210,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 32));
   animate_cmd->add_option("--marker-noise", animate.marker_noise,
                           "marker noise sigma per coordinate (mesh units) for the marker weight "
-                          "(default: as trained)")
+                          "and the marker prior (default: as trained)")
       ->check(CLI::NonNegativeNumber);
   animate_cmd->add_flag("--force", animate.force, "replace an existing output");
   animate_cmd->callback([&] { status = meshsteer::RunAnimate(animate, std::cout); });

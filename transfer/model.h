@@ -118,7 +118,8 @@ struct SynthesizeOptions {
   Rigid3 mesh_from_markers;
   bool warm_start = true;            // (reserved) start each frame from the previous one
   // Marker noise sigma per coordinate (mesh units) for the positional constraints' weight:
-  // < 0 = as trained (Model::marker_noise), >= 0 overrides (the regression stays as trained).
+  // < 0 = as trained (Model::marker_noise), >= 0 overrides (the regression stays as trained;
+  // the marker prior, marker_prior.h, pulls the features with this sigma, 0 = not at all).
   double marker_noise = -1.0;
 };
 
