@@ -133,11 +133,8 @@ void PrintMetrics(const char* label, const HeldOutResult& r) {
               m.marker_mean_percent ? std::to_string(*m.marker_mean_percent).c_str() : "-",
               r.analysis_seconds, r.synthesis_ms_per_frame);
   if (std::getenv("MS_PER_FRAME")) {  // RMS% of each held-out frame
-    const double d = BoundingBoxDiagonal(*r.truth.rest);
     std::printf("%-14s per frame RMS %%:", label);
-    for (size_t f = 0; f < r.truth.frames.size(); ++f)
-      std::printf(" %.3f", 100.0 * std::sqrt((r.predicted.frames[f] - r.truth.frames[f]).squaredNorm() /
-                                             (3.0 * r.truth.frames[f].cols())) / d);
+    for (const FrameMetrics& f : m.per_frame) std::printf(" %.3f", f.rms_percent);
     std::printf("\n");
   }
 }

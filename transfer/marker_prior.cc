@@ -34,28 +34,24 @@ void MarkerPrior::Fit(std::vector<Eigen::Matrix3Xd> frames, double training_sigm
 }
 
 Eigen::Matrix3Xd MarkerPrior::Denoise(const MarkerPriorOptions& options,
-                                      const Eigen::Matrix3Xd& observed, double sigma,
-                                      int exclude) const {
+                                      const Eigen::Matrix3Xd& observed, double sigma) const {
   const std::string why = options.Check();
   if (!why.empty()) ThrowInputError("marker prior options", "", why);
   if (!(sigma >= 0) || !std::isfinite(sigma))
     ThrowInputError("marker prior", "", "the marker noise must be finite and >= 0");
   if (!observed.allFinite())
     ThrowInputError("marker prior", "", "the markers contain NaN or infinite values");
-  const int available = static_cast<int>(frames_.size()) -
-                        (exclude >= 0 && exclude < static_cast<int>(frames_.size()) ? 1 : 0);
-  if (sigma == 0 || available < 2 || options.neighbours < 2) return observed;
+  if (sigma == 0 || frames_.size() < 2 || options.neighbours < 2) return observed;
   if (observed.cols() != frames_[0].cols())
     ThrowInputError("marker prior", "",
                     std::to_string(observed.cols()) + " markers, the prior has " +
                         std::to_string(frames_[0].cols()));
   const int dim = static_cast<int>(observed.size());
-  const int k = std::min(options.neighbours, available);
+  const int k = std::min(options.neighbours, static_cast<int>(frames_.size()));
   std::vector<std::pair<double, int>> order;
   order.reserve(frames_.size());
   for (size_t j = 0; j < frames_.size(); ++j)
-    if (static_cast<int>(j) != exclude)
-      order.emplace_back((frames_[j] - observed).squaredNorm(), static_cast<int>(j));
+    order.emplace_back((frames_[j] - observed).squaredNorm(), static_cast<int>(j));
   std::partial_sort(order.begin(), order.begin() + k, order.end());
   Eigen::MatrixXd z(dim, k);
   for (int j = 0; j < k; ++j)

@@ -34,9 +34,8 @@ class MarkerPrior {
   // The posterior mean of `observed` (3 x M, body frame, finite) seen with noise `sigma`
   // (per coordinate, >= 0). Returns `observed` unchanged if sigma = 0, the prior is empty or
   // options.neighbours = 0. Throws InputError on bad sizes or values.
-  // `exclude` >= 0 leaves that training frame out (the training frames' own leave-one-out).
   Eigen::Matrix3Xd Denoise(const MarkerPriorOptions& options, const Eigen::Matrix3Xd& observed,
-                           double sigma, int exclude = -1) const;
+                           double sigma) const;
   bool empty() const { return frames_.empty(); }
 
   // Raw access for serialisation.

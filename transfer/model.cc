@@ -936,12 +936,18 @@ Model DeserializeModel(const std::string& bytes, const std::string& source) {
   if (version >= 3) {
     m.marker_prior_options.neighbours = r.Int();
     m.marker_prior_options.floor = r.D();
-    m.marker_prior.training_sigma_ = r.D();
-    const int frames = r.Count(8, 1 << 24);
-    for (int f = 0; f < frames; ++f) {
+    const double training_sigma = r.D();
+    const int count = r.Count(8, 1 << 24);
+    std::vector<Eigen::Matrix3Xd> frames;
+    for (int f = 0; f < count; ++f) {
       const Eigen::MatrixXd frame = r.Mat();
       if (frame.rows() != 3 || frame.cols() != nm) r.Fail("marker prior frame size");
-      m.marker_prior.frames_.push_back(frame);
+      frames.push_back(frame);
+    }
+    try {
+      m.marker_prior.Fit(std::move(frames), training_sigma);  // its checks: finite values
+    } catch (const InputError&) {
+      ThrowInputError(source, "", "inconsistent model file: marker prior");
     }
   } else {
     m.marker_prior_options.neighbours = 0;  // models before version 3 have no prior
@@ -1017,11 +1023,7 @@ Model DeserializeModel(const std::string& bytes, const std::string& source) {
        m.graph.body_weights.size() != nm || !m.graph.body_template.allFinite() ||
        !m.graph.body_weights.allFinite()))
     fail("body template");
-  if (!m.marker_prior_options.Check().empty() || !(m.marker_prior.training_sigma_ >= 0) ||
-      !std::isfinite(m.marker_prior.training_sigma_))
-    fail("marker prior options");
-  for (const auto& f : m.marker_prior.frames_)
-    if (!f.allFinite()) fail("marker prior frame");
+  if (!m.marker_prior_options.Check().empty()) fail("marker prior options");
   m.Finalize();
   return m;
 }

@@ -264,8 +264,8 @@ constexpr double kResampleVariance = 0.25;
 // pinhole image (edges wave by ~0.1 px along their length). Distorted cameras therefore take
 // the whole optical blur at the resampling: each output pixel weighs the pinhole pixels by a
 // Gaussian of covariance sigma^2 J J^T (J: the Jacobian of the pinhole position by the output
-// position), i.e. sigma in output pixels in every direction, with the weights' centroid put on
-// the ray exactly. A sampled Gaussian keeps its variance to +-2.5 % over the sub-pixel phase
+// position), i.e. sigma in output pixels in every direction, with the weights' centroid moved
+// onto the ray (to first order: a linear tilt of the weights). A sampled Gaussian keeps its variance to +-2.5 % over the sub-pixel phase
 // for sigma >= 0.6 px; below that (sharper renders) the B-spline path is kept.
 constexpr double kFootprintMinSigma = 0.6;
 
@@ -1035,7 +1035,7 @@ void Renderer::Impl::PrepareFootprints(const std::vector<double>& ux,
     if (!std::isnan(plus) && !std::isnan(minus)) return 0.5 * (plus - minus);
     if (!std::isnan(plus)) return plus - centre;
     if (!std::isnan(minus)) return centre - minus;
-    return std::nan("");  // an isolated pixel: B-spline resampling
+    return std::nan("");  // an isolated pixel: B-spline weights (without the pre-blur)
   };
   int max_radius = 0;
   for (int y = 0; y < h; ++y) {
@@ -1047,7 +1047,7 @@ void Renderer::Impl::PrepareFootprints(const std::vector<double>& ux,
           derivative(uy, x, y, 0, 1);
       const Eigen::Matrix2d cov = s2 * j * j.transpose();
       const double det = cov.determinant();
-      if (!(det > 1e-12) || !cov.allFinite()) continue;  // left at radius 0: B-spline
+      if (!(det > 1e-12) || !cov.allFinite()) continue;  // radius 0: B-spline weights
       const Eigen::Matrix2d inv = cov.inverse();
       cam->foot_a[i] = static_cast<float>(inv(0, 0));
       cam->foot_b[i] = static_cast<float>(inv(0, 1));
